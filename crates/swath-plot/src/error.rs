@@ -64,6 +64,14 @@ pub enum PlotError {
         /// Largest allowed.
         max: u64,
     },
+    /// A file that is not what the run writes (e.g. a damaged `coverage.pgm`).
+    #[error("{path}: {what}")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// What it should be.
+        what: &'static str,
+    },
     /// The embedded font could not be loaded (a build defect, not an input error).
     #[error("the embedded font {name} could not be loaded")]
     Font {

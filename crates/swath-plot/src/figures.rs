@@ -125,16 +125,16 @@ fn map_bounds(data: &RunData) -> Bounds {
     Bounds { x0, x1, y0, y1 }
 }
 
-struct MapFigure {
-    title: String,
-    caption: String,
-    legend: Vec<LegendEntry>,
-    bounds: Bounds,
+pub(crate) struct MapFigure {
+    pub title: String,
+    pub caption: String,
+    pub legend: Vec<LegendEntry>,
+    pub bounds: Bounds,
 }
 
 /// Title, an equal-scale x–y chart, legend and caption, centred on the page. `content` draws
 /// into the chart; its second argument is the scale, pixels per length unit.
-fn map_figure<DB: DrawingBackend, F>(
+pub(crate) fn map_figure<DB: DrawingBackend, F>(
     root: &DrawingArea<DB, Shift>,
     theme: &Theme,
     fig: &MapFigure,
@@ -195,7 +195,11 @@ where
     Ok(())
 }
 
-fn draw_wall<DB: DrawingBackend>(chart: &mut Chart<'_, DB>, theme: &Theme, data: &RunData) -> DrawResult
+pub(crate) fn draw_wall_of<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    theme: &Theme,
+    data: &RunData,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -252,7 +256,7 @@ where
         bounds: map_bounds(data),
     };
     map_figure(root, theme, &fig, |chart, _| {
-        draw_wall(chart, theme, data)?;
+        draw_wall_of(chart, theme, data)?;
         draw_paths(chart, theme, data, 1.0)
     })
 }
@@ -288,7 +292,7 @@ where
         bounds: map_bounds(data),
     };
     map_figure(root, theme, &fig, |chart, scale| {
-        draw_wall(chart, theme, data)?;
+        draw_wall_of(chart, theme, data)?;
         draw_paths(chart, theme, data, 0.35)?;
         // Arrows 26 design pixels long, shorter where frames crowd (1.5 × the median distance
         // between switches), but not below 14.

@@ -8,7 +8,9 @@
 //! - `frames`: the same with the semi-local frame drawn at each switch and the robots at
 //!   regular times, the formation's line joining them (paper Fig. 8 and 11);
 //! - `errors`: each follower's distance error Δd (left) and angle errors Δβ and γ (right)
-//!   against time (paper Fig. 9 and 12).
+//!   against time (paper Fig. 9 and 12);
+//! - `coverage`, when the run folder has a `coverage.pgm`: the cells covered once, twice or
+//!   more, and missed inside the field, with the numbers of `metrics.json` in the caption.
 //!
 //! The CSV files are streamed, one row in memory at a time, and each curve is decimated to at
 //! most [`MAX_POINTS_PER_CURVE`] points: an error signal keeps the first, last, smallest and
@@ -26,11 +28,12 @@
 //! use swath_plot::{PlotOptions, plot_run};
 //!
 //! let written = plot_run(Path::new("runs/convex"), Path::new("runs/convex/figures"), &PlotOptions::default())?;
-//! assert_eq!(written.len(), 6);
+//! assert_eq!(written.len(), 8);
 //! # Ok::<(), swath_plot::PlotError>(())
 //! ```
 #![warn(missing_docs)]
 
+mod coverage_map;
 mod csv;
 mod data;
 mod decimate;
@@ -135,7 +138,75 @@ pub fn plot_run(run_dir: &Path, out_dir: &Path, opts: &PlotOptions) -> Result<Ve
         write_atomic(&path, &png)?;
         written.push(path);
     }
+    let map_path = run_dir.join("coverage.pgm");
+    if map_path.is_file() {
+        let map = coverage_map::CoverageMap::read(&map_path)?;
+        let summary = coverage_summary(&run_dir.join("metrics.json"))?;
+        let prefix = opts.caption_prefix.as_deref().map(|p| format!("{} ", p.trim())).unwrap_or_default();
+        let size = (opts.width, opts.height);
+        let path = out_dir.join("coverage.svg");
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            coverage_map::draw(&root, &data, &map, &summary, &prefix)
+                .and_then(|()| Ok(root.present()?))
+                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+        }
+        write_atomic(&path, svg.as_bytes())?;
+        written.push(path);
+        let path = out_dir.join("coverage.png");
+        let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
+        {
+            let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
+            coverage_map::draw(&root, &data, &map, &summary, &prefix)
+                .and_then(|()| Ok(root.present()?))
+                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+        }
+        let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+        write_atomic(&path, &png)?;
+        written.push(path);
+    }
     Ok(written)
+}
+
+/// One sentence of the coverage numbers of `metrics.json`, for the map's caption.
+fn coverage_summary(path: &Path) -> Result<String, PlotError> {
+    let text = fs::read_to_string(path).map_err(|e| PlotError::from_open(path, e))?;
+    let bad =
+        || PlotError::Malformed { path: path.to_path_buf(), what: "not the metrics.json of a swath run" };
+    let m: serde_json::Value = serde_json::from_str(&text).map_err(|_| bad())?;
+    let c = &m["coverage"];
+    let num = |k: &str| c[k].as_f64();
+    let pct = |x: f64| format!("{:.1}\u{a0}%", 100.0 * x);
+    let mut parts = Vec::new();
+    if let (Some(f), Some(a), Some(r)) =
+        (num("covered_fraction"), num("region_covered_area"), num("region_area"))
+    {
+        parts.push(format!("Covered {} of the field ({a:.0} of {r:.0} length unit²)", pct(f)));
+    } else if let Some(a) = num("covered_area") {
+        parts.push(format!("Covered {a:.0} length unit²"));
+    }
+    if let Some(o) = num("overlap_fraction") {
+        parts.push(format!("{} of it twice or more", pct(o)));
+    }
+    if let (Some(w), Some(i)) = (num("swath_width"), num("ideal_swath_width")) {
+        parts.push(format!("swath width {w:.2} (ideal {i})"));
+    }
+    if let (Some(w), Some(cell)) = (num("tool_width"), num("cell")) {
+        parts.push(format!("tool width {w}, cell {cell}"));
+    }
+    let progress: Vec<String> = c["progress"]
+        .as_array()
+        .map(|a| a.as_slice())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|s| Some(format!("{} {}", s["segment"].as_str()?, pct(s["covered_fraction"].as_f64()?))))
+        .collect();
+    let mut text = parts.join("; ") + ".";
+    if progress.len() > 1 {
+        text += &format!(" By segment: {}.", progress.join(", "));
+    }
+    Ok(text)
 }
 
 /// Registers the embedded font with plotters (which measures text with it, and draws the SVGs'

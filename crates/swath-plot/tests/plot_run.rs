@@ -89,13 +89,25 @@ impl Png {
 }
 
 #[test]
-fn six_figures_that_a_reader_can_read() {
+fn eight_figures_that_a_reader_can_read() {
     let out = tempfile::tempdir().expect("temp dir");
     let opts = PlotOptions { caption_prefix: Some("Fig. 7.".into()), ..PlotOptions::default() };
     let written = plot_run(run_dir(), out.path(), &opts).expect("plot");
     let names: Vec<_> =
         written.iter().map(|p| p.file_name().unwrap().to_string_lossy().into_owned()).collect();
-    assert_eq!(names, ["paths.svg", "paths.png", "frames.svg", "frames.png", "errors.svg", "errors.png"]);
+    assert_eq!(
+        names,
+        [
+            "paths.svg",
+            "paths.png",
+            "frames.svg",
+            "frames.png",
+            "errors.svg",
+            "errors.png",
+            "coverage.svg",
+            "coverage.png"
+        ]
+    );
     // Nothing else is left behind (no temporary files).
     let mut listed: Vec<_> = fs::read_dir(out.path())
         .unwrap()
@@ -296,7 +308,8 @@ fn a_leader_alone_is_plotted() {
     swath_sim::record::run_to_dir(scenario, &toml, &dir).expect("simulation");
     let out = tmp.path().join("figures");
     let opts = PlotOptions { width: 400, height: 320, ..PlotOptions::default() };
-    assert_eq!(plot_run(&dir, &out, &opts).expect("plot").len(), 6);
+    // Three figures and the coverage map, SVG and PNG each.
+    assert_eq!(plot_run(&dir, &out, &opts).expect("plot").len(), 8);
     let (_, texts) = svg_texts(&out.join("errors.svg"));
     assert!(texts.iter().any(|t| t == "no followers"), "{texts:?}");
     let (_, texts) = svg_texts(&out.join("paths.svg"));

@@ -23,6 +23,7 @@
 
 pub mod actuators;
 pub mod bench;
+pub mod coverage;
 pub mod metrics;
 pub mod record;
 pub mod rng;

@@ -98,6 +98,8 @@ pub struct Metrics {
     pub wall_collisions: u64,
     /// Times two robots' bodies began to overlap.
     pub robot_collisions: u64,
+    /// Coverage of every robot's tool (crate::coverage); `null` when `coverage.enabled = false`.
+    pub coverage: Option<crate::coverage::CoverageMetrics>,
 }
 
 /// Accumulates [`Metrics`] as the run goes.
@@ -229,6 +231,7 @@ impl MetricsAccumulator {
             saturation_events: self.saturation_events,
             wall_collisions: self.wall_collisions,
             robot_collisions: self.robot_collisions,
+            coverage: None,
         }
     }
 }

@@ -266,10 +266,16 @@ fn write_run(
     let mut recorder =
         CsvRecorder::create(dir, scenario.record_every, options).map_err(io_err("trajectory.csv"))?;
     let robots = scenario.formation.followers + 1;
-    let sim = Simulation::new(scenario)?;
+    let mut sim = Simulation::new(scenario)?;
     let start = Instant::now();
-    let metrics = sim.run(&mut recorder)?;
+    while !sim.is_done() {
+        sim.step(&mut recorder)?;
+    }
+    let metrics = sim.metrics();
     let elapsed = start.elapsed().as_secs_f64();
+    if let Some(pgm) = sim.coverage().and_then(|c| c.to_pgm()) {
+        fs::write(dir.join("coverage.pgm"), pgm).map_err(io_err("coverage.pgm"))?;
+    }
     recorder.finish().map_err(io_err("trajectory.csv"))?;
     let timing = Timing {
         wall_clock_seconds: elapsed,

@@ -14,6 +14,7 @@ use swath_core::scripted::{ScriptEntry, ScriptedLeader};
 use swath_core::servo::{ServoEvent, ServoInput, ServoMode, WallReturn, WallServo};
 
 use crate::actuators::DiffDrive;
+use crate::coverage::Coverage;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::rng::{Device, Rng, stream};
 use crate::scenario::{FaultKind, LeaderMode, Scenario};
@@ -182,6 +183,8 @@ pub struct Simulation {
     debug_path: Vec<Vec2>,
     step: u64,
     metrics: MetricsAccumulator,
+    /// The coverage raster (crate::coverage), swept by every robot's move.
+    coverage: Option<Coverage>,
 }
 
 impl Simulation {
@@ -276,6 +279,7 @@ impl Simulation {
             debug_path: Vec::new(),
             step: 0,
             metrics,
+            coverage: scenario.coverage.clone().map(|c| Coverage::new(c, f.followers + 1)),
             scenario,
         })
     }
@@ -474,7 +478,13 @@ impl Simulation {
                     odo.update(row.command, dt, rng);
                 }
             }
+            if let Some(c) = &mut self.coverage {
+                c.sweep(i, row.pose, next);
+            }
             self.rows[i].pose = next;
+        }
+        if let Some(c) = &mut self.coverage {
+            c.end_period(t + dt);
         }
         self.robot_contacts(t, observer)?;
         self.step += 1;
@@ -599,7 +609,18 @@ impl Simulation {
 
     /// Metrics so far.
     pub fn metrics(&self) -> Metrics {
-        self.metrics.finish(&self.scenario.name, self.scenario.seed, self.scenario.dt, self.step)
+        let mut m = self.metrics.finish(&self.scenario.name, self.scenario.seed, self.scenario.dt, self.step);
+        m.coverage = self.coverage.as_ref().map(|c| {
+            let f = &self.scenario.formation;
+            let ideal = f.followers as f64 * f.spacing + c.spec().tool_width;
+            c.finish(self.time(), m.leader.path_length, ideal)
+        });
+        m
+    }
+
+    /// The coverage raster, when coverage is measured.
+    pub fn coverage(&self) -> Option<&Coverage> {
+        self.coverage.as_ref()
     }
 }
 

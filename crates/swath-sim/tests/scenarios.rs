@@ -618,3 +618,46 @@ fn one_line_if_err<T>(result: Result<T, ScenarioError>) -> Result<(), TestCaseEr
     }
     Ok(())
 }
+
+/// Every coverage and mission key refuses bad values with its name and allowed range.
+#[test]
+fn bad_coverage_and_mission_keys_name_the_field() {
+    assert_eq!(bad(BASE, &["coverage.tool_width=0.0"]), "coverage.tool_width = 0: must be > 0");
+    assert_eq!(bad(BASE, &["coverage.tool_width=-2.0"]), "coverage.tool_width = -2: must be > 0");
+    assert_eq!(
+        bad(BASE, &["coverage.tool_width=4.0", "coverage.cell=5.0"]),
+        "coverage.cell = 5: must be in [coverage.tool_width / 1000, coverage.tool_width] = [0.004, 4]"
+    );
+    assert_eq!(bad(BASE, &["coverage.cell=nan"]), "coverage.cell = NaN: must be finite and > 0");
+    // BASE's wall is an open polyline: there is no field inside it.
+    assert!(
+        bad(BASE, &["coverage.region=\"wall\""])
+            .starts_with("coverage.region = \"wall\": must be \"none\", or"),
+        "{}",
+        bad(BASE, &["coverage.region=\"wall\""])
+    );
+    let msg = bad(BASE, &["coverage.region=\"square\""]);
+    assert!(msg.contains("coverage.region") && msg.contains("unknown variant `square`"), "{msg}");
+    let msg = bad(BASE, &["coverage.width=1.0"]);
+    assert!(msg.contains("unknown field `width`"), "{msg}");
+    assert!(
+        bad(BASE, &["mission.kind=\"field\""]).starts_with("mission.kind = \"field\": must be a closed wall")
+    );
+    let field = "wall={shape=\"circle\", center=[0.0, 10.0], radius=30.0}";
+    assert_eq!(
+        bad(BASE, &[field, "mission.kind=\"field\"", "coverage.enabled=false"]),
+        "mission.kind = \"field\": must be coverage.enabled = true"
+    );
+    assert_eq!(
+        bad(BASE, &[field, "mission.kind=\"field\"", "mission.overlap=2.0"]),
+        "mission.overlap = 2: must be >= 0 and < coverage.tool_width (2)"
+    );
+    assert_eq!(
+        bad(BASE, &[field, "mission.kind=\"field\"", "mission.max_laps=0"]),
+        "mission.max_laps = 0: must be in 1..=1000"
+    );
+    // A region too large for the raster cap at this cell size names the cell size it needs.
+    let big = "wall={shape=\"circle\", center=[0.0, 10.0], radius=1000.0}";
+    let msg = bad(BASE, &[big, "coverage.region=\"wall\"", "coverage.cell=0.01"]);
+    assert!(msg.starts_with("coverage.cell = 0.01: must be >= 0.69"), "{msg}");
+}

@@ -17,7 +17,8 @@ use tempfile::TempDir;
 const BAD_INPUT: i32 = 2;
 
 /// The files of a run folder, DESIGN.md §6.
-const RUN_FILES: [&str; 7] = [
+const RUN_FILES: [&str; 8] = [
+    "coverage.pgm",
     "errors.csv",
     "events.csv",
     "frames.csv",
@@ -28,8 +29,15 @@ const RUN_FILES: [&str; 7] = [
 ];
 
 /// The files that must be byte-identical between runs of one scenario and seed (all but timing).
-const DETERMINISTIC_FILES: [&str; 6] =
-    ["trajectory.csv", "errors.csv", "frames.csv", "events.csv", "metrics.json", "scenario.toml"];
+const DETERMINISTIC_FILES: [&str; 7] = [
+    "trajectory.csv",
+    "errors.csv",
+    "frames.csv",
+    "events.csv",
+    "metrics.json",
+    "scenario.toml",
+    "coverage.pgm",
+];
 
 /// `swath ARGS` run in `cwd`.
 fn swath(cwd: &Path, args: &[&str]) -> Output {
@@ -662,7 +670,8 @@ fn unwritable_out_exits_1() {
     assert_eq!(listing(dir.path()), BTreeSet::from(["afile".to_owned()]));
 }
 
-/// `swath plot RUN` writes the six figure files beside the run and lists them; a folder that
+/// `swath plot RUN` writes the eight figure files (three figures and the coverage map, each SVG
+/// and PNG) beside the run and lists them; a folder that
 /// is not a run is bad input (exit 2, one line).
 #[test]
 fn plot_draws_a_run_and_refuses_a_non_run() {
@@ -671,8 +680,8 @@ fn plot_draws_a_run_and_refuses_a_non_run() {
     let o = swath(dir.path(), &["plot", "r", "--out", "figs"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let listed: Vec<String> = String::from_utf8(o.stdout).unwrap().lines().map(str::to_owned).collect();
-    assert_eq!(listed.len(), 6, "{listed:?}");
-    for stem in ["paths", "frames", "errors"] {
+    assert_eq!(listed.len(), 8, "{listed:?}");
+    for stem in ["paths", "frames", "errors", "coverage"] {
         for ext in ["svg", "png"] {
             let f = dir.path().join("figs").join(format!("{stem}.{ext}"));
             assert!(f.metadata().map(|m| m.len() > 1000).unwrap_or(false), "{}", f.display());

@@ -34,8 +34,9 @@ use swath_core::servo::ServoParams;
 
 pub use error::ScenarioError;
 pub use raw::{
-    RawActuatorPreset, RawActuators, RawFault, RawFaultKind, RawFormation, RawGains, RawLeader,
-    RawLeaderMode, RawMetrics, RawSaturation, RawScenario, RawSide, RawWall,
+    RawActuatorPreset, RawActuators, RawCoverage, RawFault, RawFaultKind, RawFormation, RawGains, RawLeader,
+    RawLeaderMode, RawMetrics, RawMission, RawMissionKind, RawRegion, RawSaturation, RawScenario, RawSide,
+    RawWall,
 };
 pub use raw_sensing::{
     RawLink, RawMount, RawOdometry, RawPlacedMount, RawPreset, RawRange, RawRelative, RawRelativeMode,
@@ -81,6 +82,19 @@ pub struct Scenario {
     pub sensing: SensingSpec,
     /// Faults injected during the run (`[[faults]]`), sorted by time.
     pub faults: Vec<Fault>,
+    /// Coverage measurement (`[coverage]`); `None` when `coverage.enabled = false`.
+    pub coverage: Option<crate::coverage::CoverageSpec>,
+    /// The coverage mission (`[mission]`), if any.
+    pub mission: Option<MissionSpec>,
+}
+
+/// A coverage mission over a closed field (`[mission] kind = "field"`), validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionSpec {
+    /// Width by which each swath overlaps the previous one, length; in [0, tool width).
+    pub overlap: f64,
+    /// Most laps before the back-and-forth passes; >= 1.
+    pub max_laps: u32,
 }
 
 /// A fault injected at a time: what a robustness study switches on.

@@ -100,6 +100,77 @@ pub struct RawScenario {
     /// Faults injected during the run: `[[faults]]` tables with t, robot and kind. Optional.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub faults: Vec<RawFault>,
+    /// Coverage measurement: every robot's tool and the raster. Optional: absent, coverage is
+    /// measured with the defaults of its keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "RawCoverage")]
+    pub coverage: Option<RawCoverage>,
+    /// A coverage mission over a closed field boundary. Optional: absent, the leader servoes
+    /// the wall for the whole run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "RawMission")]
+    pub mission: Option<RawMission>,
+}
+
+/// Where coverage is judged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RawRegion {
+    /// No region of interest: only covered and overlap areas are reported.
+    #[default]
+    None,
+    /// The inside of the wall's closed parts (even-odd: a field minus its holes).
+    Wall,
+}
+
+/// Coverage measurement (`[coverage]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawCoverage {
+    /// Measure coverage (and write coverage.pgm). Default true.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "bool")]
+    pub enabled: Option<bool>,
+    /// Width of every robot's tool across its heading, length; > 0. Default formation.spacing
+    /// (neighbouring tools abut), or twice leader.radius without followers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "f64", extend("exclusiveMinimum" = 0))]
+    pub tool_width: Option<f64>,
+    /// Side of a raster cell, length; in [tool_width / 1000, tool_width]. Default tool_width / 20.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "f64", extend("exclusiveMinimum" = 0))]
+    pub cell: Option<f64>,
+    /// Region of interest: "none" or "wall" (the inside of the wall's closed parts). Default "none".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "RawRegion")]
+    pub region: Option<RawRegion>,
+}
+
+/// What a mission does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RawMissionKind {
+    /// Cover a closed field: laps inward along the boundary, then back-and-forth passes over
+    /// the core.
+    Field,
+}
+
+/// A coverage mission (`[mission]`): needs a servoing leader, a closed wall and coverage on.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawMission {
+    /// "field".
+    pub kind: RawMissionKind,
+    /// Width by which each lap's or pass's swath overlaps the previous one, length; >= 0 and
+    /// < coverage.tool_width. Default 0 (swaths abut): a margin against odometry drift.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "f64", extend("minimum" = 0))]
+    pub overlap: Option<f64>,
+    /// Most laps before the passes, integer in 1..=1000. Default 1000 (laps go on until the
+    /// next would fold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "i64", range(min = 1, max = 1000))]
+    pub max_laps: Option<i64>,
 }
 
 /// What breaks in a fault.

@@ -6,9 +6,10 @@ use swath_core::servo::ServoParams;
 
 use super::raw::*;
 use super::{
-    ActuatorSpec, Fault, FaultKind, FormationSpec, LeaderMode, LeaderSpec, MetricsSpec, Saturation, Scenario,
-    ScenarioError, ScriptedCommand, ServoSpec,
+    ActuatorSpec, Fault, FaultKind, FormationSpec, LeaderMode, LeaderSpec, MetricsSpec, MissionSpec,
+    Saturation, Scenario, ScenarioError, ScriptedCommand, ServoSpec,
 };
+use crate::coverage::{CoverageSpec, MAX_TILES, TILE};
 use crate::wall::{Wall, WallShape};
 
 pub(super) mod sensing;
@@ -153,6 +154,12 @@ impl RawScenario {
             })
             .collect::<Result<Vec<_>>>()?;
         faults.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let coverage = coverage(self.coverage.as_ref(), &leader, &formation, built_wall.as_ref())?;
+        let mission = self
+            .mission
+            .as_ref()
+            .map(|m| mission(m, &leader, coverage.as_ref(), built_wall.as_ref()))
+            .transpose()?;
 
         Ok(Scenario {
             name: self.name.clone(),
@@ -168,6 +175,8 @@ impl RawScenario {
             metrics,
             sensing,
             faults,
+            coverage,
+            mission,
         })
     }
 }
@@ -483,4 +492,110 @@ fn metrics(raw: &RawMetrics, duration: f64) -> Result<MetricsSpec> {
     }
     let tolerance = number("metrics.tolerance", raw.tolerance.unwrap_or(DEFAULT_TOLERANCE), Bound::Positive)?;
     Ok(MetricsSpec { settle_time, tolerance })
+}
+
+/// Most cells a region of interest may span (its bounding box), so that its raster fits the
+/// tile cap ([`MAX_TILES`]).
+const MAX_REGION_CELLS: f64 = (MAX_TILES as i64 * TILE * TILE) as f64 / 2.0;
+
+fn coverage(
+    raw: Option<&RawCoverage>,
+    leader: &LeaderSpec,
+    formation: &FormationSpec,
+    wall: Option<&Wall>,
+) -> Result<Option<CoverageSpec>> {
+    let raw = raw.copied().unwrap_or_default();
+    if raw.enabled == Some(false) {
+        return Ok(None);
+    }
+    let default_width = if formation.followers > 0 { formation.spacing } else { 2.0 * leader.radius };
+    let tool_width = number("coverage.tool_width", raw.tool_width.unwrap_or(default_width), Bound::Positive)?;
+    let cell = number("coverage.cell", raw.cell.unwrap_or(tool_width / 20.0), Bound::Positive)?;
+    if !(tool_width / 1000.0..=tool_width).contains(&cell) {
+        return Err(ScenarioError::out_of_range(
+            "coverage.cell",
+            cell,
+            format!(
+                "in [coverage.tool_width / 1000, coverage.tool_width] = [{}, {tool_width}]",
+                tool_width / 1000.0
+            ),
+        ));
+    }
+    let region = match raw.region.unwrap_or_default() {
+        RawRegion::None => Vec::new(),
+        RawRegion::Wall => {
+            let closed: Vec<_> = wall
+                .map(|w| w.outlines())
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|o| o.len() > 3 && o.first() == o.last())
+                .map(|mut o| {
+                    o.pop();
+                    o
+                })
+                .collect();
+            if closed.is_empty() {
+                return Err(ScenarioError::out_of_range(
+                    "coverage.region",
+                    "\"wall\"",
+                    "\"none\", or \"wall\" with a wall that has a closed part (ellipse, circle, closed polyline)",
+                ));
+            }
+            closed
+        }
+    };
+    let (mut lo, mut hi) =
+        (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    for p in region.iter().flatten() {
+        lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+        hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+    }
+    if !region.is_empty() && (hi.x - lo.x) * (hi.y - lo.y) / (cell * cell) > MAX_REGION_CELLS {
+        let min = ((hi.x - lo.x) * (hi.y - lo.y) / MAX_REGION_CELLS).sqrt();
+        return Err(ScenarioError::out_of_range(
+            "coverage.cell",
+            cell,
+            format!(
+                ">= {} (the region's bounding box in at most {MAX_REGION_CELLS} cells)",
+                significant(min)
+            ),
+        ));
+    }
+    Ok(Some(CoverageSpec { tool_width, cell, region }))
+}
+
+fn mission(
+    raw: &RawMission,
+    leader: &LeaderSpec,
+    coverage: Option<&CoverageSpec>,
+    wall: Option<&Wall>,
+) -> Result<MissionSpec> {
+    let RawMissionKind::Field = raw.kind;
+    if !matches!(leader.mode, LeaderMode::Servo(_)) {
+        return Err(ScenarioError::out_of_range(
+            "mission.kind",
+            "\"field\"",
+            "a servoing leader (leader.mode = \"servo\")",
+        ));
+    }
+    if !wall.is_some_and(Wall::is_closed) {
+        return Err(ScenarioError::out_of_range(
+            "mission.kind",
+            "\"field\"",
+            "a closed wall (ellipse, circle or closed polyline): the field's boundary",
+        ));
+    }
+    let Some(coverage) = coverage else {
+        return Err(ScenarioError::out_of_range("mission.kind", "\"field\"", "coverage.enabled = true"));
+    };
+    let overlap = number("mission.overlap", raw.overlap.unwrap_or(0.0), Bound::NonNegative)?;
+    if overlap >= coverage.tool_width {
+        return Err(ScenarioError::out_of_range(
+            "mission.overlap",
+            overlap,
+            format!(">= 0 and < coverage.tool_width ({})", coverage.tool_width),
+        ));
+    }
+    let max_laps = integer("mission.max_laps", raw.max_laps.unwrap_or(1000), 1, 1000)? as u32;
+    Ok(MissionSpec { overlap, max_laps })
 }
