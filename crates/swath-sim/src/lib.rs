@@ -25,6 +25,7 @@ pub mod actuators;
 pub mod bench;
 pub mod coverage;
 pub mod metrics;
+pub mod mission;
 pub mod record;
 pub mod rng;
 pub mod scenario;

@@ -46,6 +46,9 @@ pub enum Device {
     LinkToFollower,
     /// The robot's wheel odometry (slip draws). Id `0x5_0000`.
     Odometry,
+    /// The link on which a coverage mission's edge robot sends its track to the leader (loss
+    /// draws). Id `0x6_0000`.
+    TrackLink,
 }
 
 impl Device {
@@ -57,6 +60,7 @@ impl Device {
             Device::RelativeToFollower => 0x3_0000,
             Device::LinkToFollower => 0x4_0000,
             Device::Odometry => 0x5_0000,
+            Device::TrackLink => 0x6_0000,
         }
     }
 }

@@ -16,6 +16,7 @@ use swath_core::servo::{ServoEvent, ServoInput, ServoMode, WallReturn, WallServo
 use crate::actuators::DiffDrive;
 use crate::coverage::Coverage;
 use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::mission::{Mission, Plan};
 use crate::rng::{Device, Rng, stream};
 use crate::scenario::{FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
@@ -185,6 +186,8 @@ pub struct Simulation {
     metrics: MetricsAccumulator,
     /// The coverage raster (crate::coverage), swept by every robot's move.
     coverage: Option<Coverage>,
+    /// The coverage mission (crate::mission), when the scenario has one.
+    mission: Option<Box<Mission>>,
 }
 
 impl Simulation {
@@ -218,6 +221,7 @@ impl Simulation {
             nominal = nominal.compose(Pose::new(0.0, -sigma * f.spacing, 0.0));
             rows.push(RobotRow { pose, command: Command::STOP });
         }
+        let edge_start = rows.last().map_or(leader_start, |r| r.pose);
         let law = FollowerLaw { spacing: f.spacing, side: f.side, gains: f.gains };
         let has_wall_error = wall.is_some() && matches!(leader, LeaderController::Servo { .. });
         let metrics = MetricsAccumulator::new(
@@ -280,6 +284,12 @@ impl Simulation {
             step: 0,
             metrics,
             coverage: scenario.coverage.clone().map(|c| Coverage::new(c, f.followers + 1)),
+            mission: match (&scenario.mission, &scenario.leader.mode) {
+                (Some(m), LeaderMode::Servo(s)) => {
+                    Some(Box::new(Mission::new(&scenario, *m, s.params, edge_start)))
+                }
+                _ => None,
+            },
             scenario,
         })
     }
@@ -344,7 +354,30 @@ impl Simulation {
         // Leader.
         let leader_blind = self.faulty(1, FaultKind::Sensor, t);
         let (command, frame_switch, event) = match &mut self.leader {
-            LeaderController::Servo { servo, odometry, .. } => {
+            LeaderController::Servo { servo, odometry, .. } => 'leader: {
+                // A coverage mission decides what the leader servoes (or drives) this period.
+                let estimate = odometry.0.pose();
+                let plan = match self.mission.as_deref_mut() {
+                    Some(m) => {
+                        let plan = m.plan(estimate);
+                        if let Some(params) = m.take_restart() {
+                            **servo = WallServo::new(params, estimate);
+                        }
+                        plan
+                    }
+                    None => Plan::ServoReal,
+                };
+                if let Plan::Drive(command) = plan {
+                    break 'leader (command, None, None);
+                }
+                if let (Plan::ServoVirtual, Some(ring), Some(m)) =
+                    (plan, self.rings[0].as_mut(), self.mission.as_deref())
+                {
+                    // The virtual wall is a map: rays from the leader's own pose estimate,
+                    // through its own sensor model, see it and nothing else.
+                    let world = RayWorld { wall: m.virtual_wall(), bodies: &[], skip: None };
+                    ring.measure(&world, estimate);
+                }
                 let sign = servo.params().wall_sign();
                 self.returns.clear();
                 self.return_mounts.clear();
@@ -359,6 +392,9 @@ impl Simulation {
                 // The leader knows its pose only from odometry (in the frame where it started).
                 let out = servo.step(ServoInput { odometry: odometry.0.pose(), returns: &self.returns });
                 self.metrics.lost_contact_events += u64::from(out.event == Some(ServoEvent::Lost));
+                if let Some(m) = self.mission.as_deref_mut().filter(|_| out.event == Some(ServoEvent::Lost)) {
+                    m.servo_lost();
+                }
                 self.metrics.fold_rejections += u64::from(out.fold_rejected);
                 (out.command, out.frame_switch, out.event)
             }
@@ -366,6 +402,12 @@ impl Simulation {
         };
         if let Some(e) = event {
             observer.on_event(t, 1, e.name())?;
+        }
+        for e in self.mission.as_deref_mut().map(Mission::take_events).unwrap_or_default() {
+            observer.on_event(t, 1, e.name)?;
+            if let Some(c) = &mut self.coverage {
+                c.snapshot(&e.ended, t);
+            }
         }
         self.rows[0].command = self.apply_limits(0, command);
         if self.faulty(1, FaultKind::Stop, t) {
@@ -485,6 +527,9 @@ impl Simulation {
         }
         if let Some(c) = &mut self.coverage {
             c.end_period(t + dt);
+        }
+        if let (Some(m), Some(edge)) = (self.mission.as_deref_mut(), self.rows.last()) {
+            m.after_move(edge.command, dt);
         }
         self.robot_contacts(t, observer)?;
         self.step += 1;

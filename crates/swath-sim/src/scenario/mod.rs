@@ -230,7 +230,7 @@ impl TryFrom<&RawScenario> for Scenario {
     }
 }
 
-static BUILTINS: [(&str, &str, &str); 12] = [
+static BUILTINS: [(&str, &str, &str); 14] = [
     (
         "paper-convex",
         "The paper's ellipse, followed from outside by a servoing leader and two followers",
@@ -290,6 +290,16 @@ static BUILTINS: [(&str, &str, &str); 12] = [
         "paper-nonconvex-limited",
         "paper-nonconvex with a top wheel speed, as swath reproduce runs it",
         include_str!("../../../../scenarios/paper-nonconvex-limited.toml"),
+    ),
+    (
+        "field-ellipse",
+        "Cover an elliptical field (40 × 25) with three robots: a lap along the boundary, then passes",
+        include_str!("../../../../scenarios/field-ellipse.toml"),
+    ),
+    (
+        "field-polygon",
+        "Cover a non-convex (L-shaped) field of similar area with three robots",
+        include_str!("../../../../scenarios/field-polygon.toml"),
     ),
 ];
 

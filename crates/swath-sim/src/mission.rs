@@ -1,0 +1,545 @@
+//! The coverage mission over a closed field (`[mission] kind = "field"`).
+//!
+//! **Laps.** The leader servoes the field's boundary (the real wall) with the formation inside
+//! it: lap 1. The robot at the inner edge of the swath, `R_n`, records its own track from its
+//! **own odometry** (it starts where it was placed, then dead-reckons with the scenario's
+//! odometry model, so its points drift as it does) and sends each point, spaced
+//! [`TRACK_SPACING`] apart, to the leader over a message link with the scenario's latency and
+//! loss (`sensing.link`; lost points are simply missing). The leader keeps what arrives: the
+//! **virtual wall**. The real wall is soon out of its sensors' reach, so every later lap and
+//! pass servoes a virtual wall: the leader computes its range returns by casting its own
+//! sensors' rays (same mounts, range limits and noise model as its real ring) against the
+//! recorded points, **from its own odometry pose** — so the two robots' drifts both enter.
+//!
+//! A lap ends when the leader's odometry heading has turned a full turn since the lap began.
+//! The next lap would put `R_n` a further `n·L` inward; an inward offset folds once it exceeds
+//! the boundary's smallest radius of curvature (`b²/a` for an ellipse), so the leader estimates
+//! the smallest radius of curvature of the last lap's inner track (circumradius of point
+//! triples one swath apart) and, when the next lap's `n·L` would exceed it, switches to passes.
+//! Later laps servo the last lap's inner track at `L − overlap`, joined from the leader's present
+//! position by a straight "bridge" (a line of virtual points it places itself).
+//!
+//! **Passes.** The remaining core (inside the last lap's inner track) is swept back and forth.
+//! Pass 1 servoes the last lap's inner track (bridged as above); at its end the formation makes
+//! a U-turn toward the uncovered side. The formation keeps its side (followers stay on the same
+//! side of the leader), so passes alternate: a *near* pass has the leader next to the previous
+//! swath (it servoes the previous pass's outermost track, the leader's own, with the track on
+//! the lap's wall side); a *far* pass has the leader on the far edge and servoes the previous
+//! pass's outermost track, `R_n`'s, shifted by `(n − 1)·L` toward the new swath (so that it
+//! lies at `L` from the leader, within its sensors' reach), with the track on the other side.
+//! A U-turn after a near pass turns toward the followers with radius `(n − ½)·L − overlap/2`; after a
+//! far pass away from them with radius `(L − overlap)/2`, slowed so the outermost robot keeps
+//! the servo speed. A pass ends when the point one swath ahead of the formation's middle leaves
+//! the core (the last lap's inner track, a closed polygon) or the servo loses the virtual wall.
+//! After each pass the leader estimates, by casting from the edge of its new swath across the
+//! core, how much uncovered depth another pass would find; it stops (mission done) when the
+//! mean depth is below half a swath, where a pass would add more overlap than coverage.
+
+use std::collections::VecDeque;
+
+use core::f64::consts::{PI, TAU};
+
+use swath_core::follower::Command;
+use swath_core::math::{Pose, Vec2, wrap_angle};
+use swath_core::servo::ServoParams;
+
+use crate::rng::{Device, Rng, stream};
+use crate::scenario::{MissionSpec, Scenario};
+use crate::sensing::{LinkParams, Odometry};
+use crate::wall::{Wall, WallShape};
+
+/// Spacing of recorded track points, length unit.
+pub const TRACK_SPACING: f64 = 0.5;
+/// Most points kept per track (bounded memory on any field).
+const MAX_TRACK_POINTS: usize = 200_000;
+
+/// What the leader does this period, as the mission decides it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Plan {
+    /// Servo the real wall (lap 1) with the servo as it is.
+    ServoReal,
+    /// Servo the virtual wall ([`Mission::virtual_wall`]), ranges from the odometry pose.
+    ServoVirtual,
+    /// Drive this command (U-turns, standing still when done).
+    Drive(Command),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Lap,
+    Pass {
+        far: bool,
+    },
+    /// An arc of `angle` radians toward `sign` (+1 left), then a pass.
+    Turn {
+        sign: f64,
+        radius: f64,
+        speed: f64,
+        angle: f64,
+        next_far: bool,
+    },
+    Done,
+}
+
+/// A state change of the mission, for `events.csv` and the coverage progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MissionEvent {
+    /// `lap 1`, `pass 2`, …: the segment that ended.
+    pub ended: String,
+    /// The event name for `events.csv` (`mission:lap_end`, `mission:pass_end`, `mission:done`).
+    pub name: &'static str,
+}
+
+/// The mission's state, run on the leader (and `R_n`'s odometry and link).
+pub struct Mission {
+    spec: MissionSpec,
+    base: ServoParams,
+    robots: usize,
+    spacing: f64,
+    tool: f64,
+    phase: Phase,
+    laps: u32,
+    passes: u32,
+    /// `R_n`'s odometry (the robot at the swath's inner edge) and the link of its points.
+    edge_odometry: (Odometry, Rng),
+    link: LinkParams,
+    link_rng: Rng,
+    in_flight: VecDeque<(u64, Vec2)>,
+    period: u64,
+    last_sent: Option<Vec2>,
+    /// Points received this segment (R_n's track) and the leader's own estimated track.
+    received: Vec<Vec2>,
+    own: Vec<Vec2>,
+    /// The last lap's inner track (closed polygon): the core's boundary.
+    core: Option<Wall>,
+    core_points: Vec<Vec2>,
+    /// The wall the leader servoes now, when virtual.
+    virtual_wall: Option<Wall>,
+    /// Unwrapped odometry heading, and its value at the segment's start.
+    heading: f64,
+    last_phi: Option<f64>,
+    segment_heading: f64,
+    pending_restart: Option<ServoParams>,
+    events: Vec<MissionEvent>,
+    /// The outermost track of the pass just ended, and whether that pass was far.
+    next_wall: Option<(Vec<Vec2>, bool)>,
+    /// The servo declared the wall lost last period.
+    lost: bool,
+}
+
+impl Mission {
+    /// The mission of a validated scenario (a servo leader on a closed wall, coverage on).
+    pub fn new(scenario: &Scenario, spec: MissionSpec, base: ServoParams, edge_start: Pose) -> Mission {
+        let robots = scenario.formation.followers + 1;
+        let tool = scenario.coverage.as_ref().map_or(scenario.formation.spacing, |c| c.tool_width);
+        Mission {
+            spec,
+            base,
+            robots,
+            spacing: scenario.formation.spacing,
+            tool,
+            phase: Phase::Lap,
+            laps: 0,
+            passes: 0,
+            edge_odometry: (
+                Odometry::new(edge_start, scenario.sensing.odometry),
+                stream(scenario.seed, robots, Device::Odometry),
+            ),
+            link: scenario.sensing.link,
+            link_rng: stream(scenario.seed, robots, Device::TrackLink),
+            in_flight: VecDeque::new(),
+            period: 0,
+            last_sent: None,
+            received: Vec::new(),
+            own: Vec::new(),
+            core: None,
+            core_points: Vec::new(),
+            virtual_wall: None,
+            heading: 0.0,
+            last_phi: None,
+            segment_heading: 0.0,
+            pending_restart: None,
+            events: Vec::new(),
+            next_wall: None,
+            lost: false,
+        }
+    }
+
+    /// The virtual wall being servoed, in the leader's odometry frame (= the world frame of
+    /// its initial pose).
+    pub fn virtual_wall(&self) -> Option<&Wall> {
+        self.virtual_wall.as_ref()
+    }
+
+    /// Servo parameters to restart the leader's servo with before this period's step, if a new
+    /// segment begins.
+    pub fn take_restart(&mut self) -> Option<ServoParams> {
+        self.pending_restart.take()
+    }
+
+    /// Events of the last [`Mission::plan`] call.
+    pub fn take_events(&mut self) -> Vec<MissionEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// The leader's servo declared the (virtual) wall lost this period.
+    pub fn servo_lost(&mut self) {
+        self.lost = true;
+    }
+
+    /// Laps and passes completed.
+    pub fn counts(&self) -> (u32, u32) {
+        (self.laps, self.passes)
+    }
+
+    /// The swath of the formation: from the leader's tool edge to `R_n`'s.
+    fn swath(&self) -> f64 {
+        (self.robots - 1) as f64 * self.spacing + self.tool
+    }
+
+    /// `+1` when the lap's wall is on the leader's left.
+    fn lap_wall_sign(&self) -> f64 {
+        self.base.wall_sign()
+    }
+
+    fn params(&self, far: bool) -> ServoParams {
+        let mut p = self.base;
+        p.wall_distance = self.spacing - self.spec.overlap;
+        if far {
+            p.wall_side = p.wall_side.opposite();
+        }
+        p
+    }
+
+    /// Decides this period's plan from the leader's odometry pose `est` and whether its servo
+    /// lost the wall this period.
+    pub fn plan(&mut self, est: Pose) -> Plan {
+        let servo_lost = std::mem::take(&mut self.lost);
+        if let Some(last) = self.last_phi {
+            self.heading += wrap_angle(est.phi - last);
+        }
+        self.last_phi = Some(est.phi);
+        push_spaced(&mut self.own, est.position());
+        let sign = self.lap_wall_sign();
+        match self.phase {
+            Phase::Lap => {
+                // The lap's wall on the right (sign −1) means the field is on the left: the
+                // heading grows by a full turn per lap.
+                // A lap ends back where it began, a full turn later.
+                let home =
+                    self.own.first().is_some_and(|p| (est.position() - *p).norm() <= 0.5 * self.swath());
+                if -sign * (self.heading - self.segment_heading) >= TAU && home {
+                    self.end_lap(est);
+                    return self.plan_after_change();
+                }
+                if self.laps == 0 { Plan::ServoReal } else { Plan::ServoVirtual }
+            }
+            Phase::Pass { far } => {
+                let side = -sign; // followers' side: +1 left
+                let middle = est.position()
+                    + Vec2::from_angle(est.phi + side * PI / 2.0)
+                        * (0.5 * (self.robots - 1) as f64 * self.spacing);
+                let probe = middle + Vec2::from_angle(est.phi) * self.tool;
+                let outside = self.core.as_ref().and_then(|c| c.contains(probe)) == Some(false);
+                let travelled = self.own.len() as f64 * TRACK_SPACING;
+                if (outside || servo_lost) && travelled > 2.0 * self.swath() {
+                    self.end_pass(far);
+                    return self.plan_after_change();
+                }
+                Plan::ServoVirtual
+            }
+            Phase::Turn { sign: turn_sign, radius, speed, angle, next_far } => {
+                if turn_sign * (self.heading - self.segment_heading) >= angle - 1e-9 {
+                    self.start_pass(est, next_far);
+                    return self.plan_after_change();
+                }
+                Plan::Drive(Command { v: speed, omega: turn_sign * speed / radius })
+            }
+            Phase::Done => Plan::Drive(Command::STOP),
+        }
+    }
+
+    /// The plan of the phase just entered.
+    fn plan_after_change(&self) -> Plan {
+        match self.phase {
+            Phase::Done => Plan::Drive(Command::STOP),
+            Phase::Turn { sign, radius, speed, .. } => {
+                Plan::Drive(Command { v: speed, omega: sign * speed / radius })
+            }
+            Phase::Lap | Phase::Pass { .. } => Plan::ServoVirtual,
+        }
+    }
+
+    fn begin_segment(&mut self) {
+        self.segment_heading = self.heading;
+        self.received.clear();
+        self.own.clear();
+    }
+
+    fn end_lap(&mut self, est: Pose) {
+        self.laps += 1;
+        self.events.push(MissionEvent { ended: format!("lap {}", self.laps), name: "mission:lap_end" });
+        let track = std::mem::take(&mut self.received);
+        self.core = closed_wall(&track);
+        self.core_points = track;
+        let fold = min_radius_of_curvature(&self.core_points, self.swath())
+            .is_none_or(|r| self.robots as f64 * self.spacing >= r);
+        if self.core.is_none() {
+            self.finish();
+            return;
+        }
+        if fold || self.laps >= self.spec.max_laps {
+            // Into the core: a quarter turn toward the followers (radius (n − ½)·L keeps the
+            // innermost robot moving forward), then pass 1 along the lap's inner track.
+            let side = -self.lap_wall_sign();
+            let radius = (self.robots as f64 - 0.5) * self.spacing;
+            self.begin_segment();
+            self.next_wall = None;
+            self.phase =
+                Phase::Turn { sign: side, radius, speed: self.base.speed, angle: PI / 2.0, next_far: false };
+        } else {
+            self.begin_segment();
+            self.phase = Phase::Lap;
+            let mut points = bridge_track(
+                &self.core_points,
+                est,
+                self.lap_wall_sign(),
+                self.params(false).wall_distance,
+                self.swath(),
+            );
+            // A full loop (and a little) of the previous lap's track.
+            points.truncate(self.core_points.len() + 4 * (self.swath() / TRACK_SPACING) as usize);
+            self.virtual_wall = open_wall(&points);
+            self.pending_restart = Some(self.params(false));
+        }
+    }
+
+    fn end_pass(&mut self, far: bool) {
+        self.passes += 1;
+        self.events.push(MissionEvent { ended: format!("pass {}", self.passes), name: "mission:pass_end" });
+        // The previous swath's outermost track toward the uncovered side: R_n's after a near
+        // pass, the leader's own after a far one.
+        let side = -self.lap_wall_sign(); // followers' side, +1 left
+        let outer: Vec<Vec2> = if far { self.own.clone() } else { std::mem::take(&mut self.received) };
+        // Uncovered depth beyond the swath's outer edge, across the core.
+        let normal_sign = if far { -side } else { side };
+        // The swath's outer edge is half a tool beyond the outermost track.
+        let edge = 0.5 * self.tool;
+        let depth = self
+            .core
+            .as_ref()
+            .map_or(0.0, |core| mean_depth(core, &outer, normal_sign, edge, self.tool, self.swath()));
+        if depth < 0.5 * self.swath() || outer.len() < 4 {
+            self.finish();
+            return;
+        }
+        self.next_wall = Some((outer, far));
+        // U-turn toward the uncovered side.
+        let l = self.spacing;
+        let n = self.robots as f64;
+        let (turn_sign, radius, speed) = if far {
+            // Away from the followers: leader inside the turn.
+            let r = 0.5 * (l - self.spec.overlap).max(1e-3);
+            (-side, r, self.base.speed * r / (r + (n - 1.0) * l))
+        } else {
+            (side, (n - 0.5) * l - 0.5 * self.spec.overlap, self.base.speed)
+        };
+        self.begin_segment();
+        self.phase = Phase::Turn { sign: turn_sign, radius, speed, angle: PI, next_far: !far };
+    }
+
+    fn start_pass(&mut self, est: Pose, far: bool) {
+        let Some((outer, prev_far)) = self.next_wall.take() else {
+            // Pass 1: the part of the lap's inner track ahead of the leader on its wall side.
+            let points = ahead_on_side(&self.core_points, est, self.lap_wall_sign(), 0.5 * self.spacing);
+            self.begin_segment();
+            self.virtual_wall = open_wall(&points);
+            self.phase = Phase::Pass { far: false };
+            self.pending_restart = Some(self.params(false));
+            if self.virtual_wall.is_none() {
+                self.finish();
+            }
+            return;
+        };
+        let side = -self.lap_wall_sign();
+        // Travel reverses: the track is walked backward. A far pass's wall is R_n's track moved
+        // (n − 1)·L toward the new swath.
+        let mut outer = outer;
+        if far && !prev_far {
+            let shift = (self.robots - 1) as f64 * self.spacing;
+            outer = shifted(&outer, side * shift);
+        }
+        let points: Vec<Vec2> = outer.into_iter().rev().collect();
+        self.begin_segment();
+        self.virtual_wall = open_wall(&points);
+        self.phase = Phase::Pass { far };
+        self.pending_restart = Some(self.params(far));
+    }
+
+    fn finish(&mut self) {
+        self.phase = Phase::Done;
+        self.virtual_wall = None;
+        self.events.push(MissionEvent { ended: "done".into(), name: "mission:done" });
+    }
+
+    /// After every robot moved: `R_n` dead-reckons its applied `command` over `dt` and sends
+    /// its estimated position when it has moved [`TRACK_SPACING`]; points arriving at the
+    /// leader this period are kept.
+    pub fn after_move(&mut self, edge_command: Command, dt: f64) {
+        let (odo, rng) = &mut self.edge_odometry;
+        let p = odo.update(edge_command, dt, rng).position();
+        if self.last_sent.is_none_or(|q| (p - q).norm() >= TRACK_SPACING) {
+            self.last_sent = Some(p);
+            if !self.link_rng.chance(self.link.loss) {
+                self.in_flight.push_back((self.period, p));
+            }
+        }
+        let latency = u64::from(self.link.latency);
+        while let Some(&(sent, q)) = self.in_flight.front() {
+            if sent + latency > self.period {
+                break;
+            }
+            self.in_flight.pop_front();
+            if self.received.len() < MAX_TRACK_POINTS {
+                self.received.push(q);
+            }
+        }
+        self.period += 1;
+    }
+}
+
+/// Appends `p` when it is [`TRACK_SPACING`] from the last point.
+fn push_spaced(track: &mut Vec<Vec2>, p: Vec2) {
+    if track.len() < MAX_TRACK_POINTS && track.last().is_none_or(|q| (p - *q).norm() >= TRACK_SPACING) {
+        track.push(p);
+    }
+}
+
+/// Points with consecutive duplicates dropped (a wall refuses zero-length segments).
+fn deduplicated(points: &[Vec2]) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = Vec::with_capacity(points.len());
+    for &p in points {
+        if p.is_finite() && out.last().is_none_or(|q| (p - *q).norm() > 1e-6) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn open_wall(points: &[Vec2]) -> Option<Wall> {
+    let points = deduplicated(points);
+    (points.len() >= 2).then(|| Wall::new(&WallShape::Polyline { points, closed: false }).ok()).flatten()
+}
+
+fn closed_wall(points: &[Vec2]) -> Option<Wall> {
+    let mut points = deduplicated(points);
+    while points.len() > 3 && points.first().zip(points.last()).is_some_and(|(a, b)| (*a - *b).norm() < 1e-6)
+    {
+        points.pop();
+    }
+    (points.len() >= 3).then(|| Wall::new(&WallShape::Polyline { points, closed: true }).ok()).flatten()
+}
+
+/// Smallest circumradius of point triples `step` apart along a track (length unit).
+fn min_radius_of_curvature(track: &[Vec2], step: f64) -> Option<f64> {
+    let k = ((step / TRACK_SPACING).round() as usize).max(1);
+    let mut best: Option<f64> = None;
+    for i in k..track.len().saturating_sub(k) {
+        let (a, b, c) = (track[i - k], track[i], track[i + k]);
+        let cross = (b - a).cross(c - a).abs();
+        if cross <= 1e-12 {
+            continue;
+        }
+        let r = (b - a).norm() * (c - b).norm() * (c - a).norm() / (2.0 * cross);
+        best = Some(best.map_or(r, |m: f64| m.min(r)));
+    }
+    best
+}
+
+/// The track from the point nearest `est` onward (wrapping round the closed track once),
+/// started `4·swath` ahead and joined from the leader by a straight bridge: a line of points at
+/// `distance` on the leader's wall side (`wall_sign` +1: left), which the leader places itself.
+fn bridge_track(track: &[Vec2], est: Pose, wall_sign: f64, distance: f64, swath: f64) -> Vec<Vec2> {
+    if track.is_empty() {
+        return Vec::new();
+    }
+    let nearest = (0..track.len())
+        .min_by(|&i, &j| (track[i] - est.position()).norm().total_cmp(&(track[j] - est.position()).norm()))
+        .unwrap_or(0);
+    let ahead = (4.0 * swath / TRACK_SPACING) as usize;
+    let join = (nearest + ahead) % track.len();
+    let start = est.position() + Vec2::from_angle(est.phi + wall_sign * PI / 2.0) * distance;
+    let q = track[join];
+    let steps = (((q - start).norm() / TRACK_SPACING).ceil() as usize).max(1);
+    let mut points: Vec<Vec2> = (0..steps).map(|s| start + (q - start) * (s as f64 / steps as f64)).collect();
+    points.extend((0..track.len()).map(|k| track[(join + k) % track.len()]));
+    points
+}
+
+/// The longest run (in the closed track's order) of points ahead of `est` and more than
+/// `margin` to its wall side (`wall_sign` +1: left), ordered along the leader's heading.
+fn ahead_on_side(track: &[Vec2], est: Pose, wall_sign: f64, margin: f64) -> Vec<Vec2> {
+    let n = track.len();
+    let ok = |p: Vec2| {
+        let b = est.inverse_transform_point(p);
+        b.x > 0.0 && wall_sign * b.y > margin
+    };
+    let Some(gap) = (0..n).find(|&i| !ok(track[i])) else { return track.to_vec() };
+    let (mut best, mut run): (Vec<Vec2>, Vec<Vec2>) = (Vec::new(), Vec::new());
+    for k in 1..=n {
+        let p = track[(gap + k) % n];
+        if ok(p) {
+            run.push(p);
+        } else {
+            if run.len() > best.len() {
+                best = std::mem::take(&mut run);
+            }
+            run.clear();
+        }
+    }
+    if run.len() > best.len() {
+        best = run;
+    }
+    let along = |p: &Vec2| est.inverse_transform_point(*p).x;
+    if best.len() >= 2 && along(&best[0]) > along(&best[best.len() - 1]) {
+        best.reverse();
+    }
+    best
+}
+
+/// `points` moved by `offset` along their left normal (negative: right).
+fn shifted(points: &[Vec2], offset: f64) -> Vec<Vec2> {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (points[i.saturating_sub(2)], points[(i + 2).min(n - 1)]);
+            let t = b - a;
+            let len = t.norm();
+            if len <= 0.0 { points[i] } else { points[i] + Vec2::new(-t.y, t.x) * (offset / len) }
+        })
+        .collect()
+}
+
+/// Mean uncovered depth across the core beyond a swath's outer edge: from each point of the
+/// track, `edge` out along the normal toward `normal_sign` (+1 left of the track's direction),
+/// the distance to the core's boundary less half a tool, clamped to `[0, swath]`.
+fn mean_depth(core: &Wall, track: &[Vec2], normal_sign: f64, edge: f64, tool: f64, swath: f64) -> f64 {
+    let mut sum = 0.0;
+    let mut count = 0usize;
+    for w in track.windows(3) {
+        let t = w[2] - w[0];
+        if t.norm() <= 0.0 {
+            continue;
+        }
+        let angle = t.angle() + normal_sign * PI / 2.0;
+        let from = w[1] + Vec2::from_angle(angle) * edge;
+        if core.contains(from) != Some(true) {
+            count += 1;
+            continue;
+        }
+        let d = core.cast_ray(from, angle, 10.0 * swath).unwrap_or(10.0 * swath) - 0.5 * tool;
+        sum += d.clamp(0.0, swath);
+        count += 1;
+    }
+    if count == 0 { 0.0 } else { sum / count as f64 }
+}
