@@ -348,6 +348,11 @@ impl Coverage {
         }
     }
 
+    /// Bytes of cells allocated: 4096 per tile (the map's own nodes add about 100 per tile).
+    pub fn cell_bytes(&self) -> usize {
+        self.tiles.len() * TILE_CELLS
+    }
+
     /// Pass count of the cell containing `p` (0 outside the raster), for tests.
     pub fn passes_at(&self, p: Vec2) -> u8 {
         let c = self.spec.cell;

@@ -44,7 +44,7 @@ enum Cmd {
         #[arg(long)]
         debug: bool,
     },
-    /// Draw a run's figures (paths, semi-local frames, formation errors) as SVG and PNG.
+    /// Draw a run's figures (paths, semi-local frames, formation errors, coverage map) as SVG and PNG.
     Plot {
         /// A folder written by `swath run`.
         run_dir: PathBuf,
