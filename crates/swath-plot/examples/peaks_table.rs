@@ -17,6 +17,9 @@ use swath_sim::sim::Simulation;
 /// Errors below this are rounding: the ideal runs stay below 1e-12.
 const ROUNDING: f64 = 1e-9;
 
+/// The override that switches the motion model to forward Euler steps.
+const EULER: &str = "integration=\"euler\"";
+
 struct Row {
     label: &'static str,
     overrides: &'static [&'static str],
@@ -67,8 +70,13 @@ fn cases() -> Vec<Case> {
             overrides: &["actuators={wheel_base=1.0,max_wheel_speed=1.7,saturation=\"keep_curvature\"}"],
         },
         Row {
-            label: "**top wheel speed 2.15, curvature kept (paper-convex-limited)**",
+            label: "top wheel speed 2.15, curvature kept (paper-convex-limited)",
             overrides: &["actuators={wheel_base=1.0,max_wheel_speed=2.15,saturation=\"keep_curvature\"}"],
+        },
+        Row { label: "Euler steps, dt = 0.01 (wall sensor range 12, as paper-convex)", overrides: &[EULER] },
+        Row {
+            label: "**Euler steps, dt = 0.01, wall sensor range 8 (paper-convex-euler)**",
+            overrides: &[EULER, "leader.wall_sensor_range=8.0"],
         },
     ]);
     let mut nonconvex = candidates();
@@ -82,9 +90,10 @@ fn cases() -> Vec<Case> {
             overrides: &["actuators={wheel_base=1.0,max_wheel_speed=1.3,saturation=\"per_wheel\"}"],
         },
         Row {
-            label: "**top wheel speed 1.3, curvature kept (paper-nonconvex-limited)**",
+            label: "top wheel speed 1.3, curvature kept (paper-nonconvex-limited)",
             overrides: &["actuators={wheel_base=1.0,max_wheel_speed=1.3,saturation=\"keep_curvature\"}"],
         },
+        Row { label: "**Euler steps, dt = 0.01 (paper-nonconvex-euler)**", overrides: &[EULER] },
     ]);
     vec![
         Case {
@@ -222,8 +231,13 @@ fn euler_table(out: &mut String) {
         ("sine, at a trough: convex (outside)", 33.0, 1.0, 6.0, false),
     ];
     for (label, radius, speed, spacing, inside) in turns {
-        for (motion, euler) in [("exact arcs, dt = 0.01", false), ("Euler steps, dt = 0.01", true)] {
-            let e = steady_turn(radius, speed, spacing, inside, euler, 0.01);
+        let motions = [
+            ("exact arcs, dt = 0.01", false, 0.01),
+            ("Euler steps, dt = 0.01", true, 0.01),
+            ("Euler steps, dt = 0.02", true, 0.02),
+        ];
+        for (motion, euler, dt) in motions {
+            let e = steady_turn(radius, speed, spacing, inside, euler, dt);
             let _ = writeln!(
                 out,
                 "| {label} | {} | {motion} | {} | {} | {} | {} |",
@@ -281,7 +295,12 @@ fn main() {
         }
         range
     };
-    let chosen = offsets(convex.last().and_then(|r| r.as_ref().ok()), 3);
+    let row_of = |case: &Case, name: &str| case.rows.iter().position(|r| r.label.contains(name));
+    let convex_row = |name: &str| row_of(&cases[0], name).and_then(|i| convex[i].as_ref().ok());
+    let chosen = offsets(convex_row("(paper-convex-limited)"), 3);
+    let euler_wide = [offsets(convex_row("as paper-convex)"), 2), offsets(convex_row("as paper-convex)"), 3)];
+    let euler =
+        [offsets(convex_row("(paper-convex-euler)"), 2), offsets(convex_row("(paper-convex-euler)"), 3)];
     let latency = offsets(convex[6].as_ref().ok(), 3);
     let _ = write!(
         out,
@@ -292,7 +311,7 @@ fn main() {
          ideal information and exact integration a formation at its equilibrium stays there exactly \
          (DESIGN.md §2: every robot turns about the same instantaneous centre), so after the initial offsets \
          have decayed the error is zero whatever the leader does: the built-ins `paper-convex` and \
-         `paper-nonconvex` stay below {ideal} rad (the ideal rows below). The peaks must come from a limitation. The tables below run \
+         `paper-nonconvex` stay below {ideal} rad (the ideal rows below). The peaks must come from something the ideal cases leave out: a limitation of the robots, or the way the paper's simulations moved them. The tables below run \
          each case with one candidate switched on at a time and place every follower's peaks on the wall \
          with `swath_plot::peaks` (the point of the wall nearest to the leader at the time of the peak):\n\n\
          - **ellipse**: laps of the leader's ellipse parameter, each starting at a point of lowest curvature \
@@ -349,13 +368,14 @@ fn main() {
          v₁(1 + 12/33) = 1.36 v₁), while at the crests they are inside it and slower than the leader \
          (R3 at v₁(1 − 12/17) = 0.29 v₁): no top speed can act at a crest. With the convex case's top \
          speed (2.15) nothing saturates on the sine at all; paper-nonconvex-limited uses 1.3.\n\n\
-         ## What would put the non-convex peaks where the paper has them\n\n\
+         ## Euler steps put both cases' peaks where the paper has them\n\n\
          Both of the paper's statements fit an error that grows with the curvature of the leader's path \
          whichever side of the turn the followers are on. A first-order (Euler) motion update, which a \
          simulation of the time would plausibly have used, is one: each step moves a robot along the \
-         tangent, so the formation does not turn rigidly, and the law settles at an offset that grows with \
-         ω₁². The table below is computed with the follower law of `swath-core` and exact measurements, in a \
-         steady turn (not by the simulator, whose motion is exact):\n\n",
+         heading it had at the start of the period, about v ω dt²/2 outside the arc it would drive, so the \
+         formation does not turn rigidly and the law settles at an offset that grows with the turn rate. \
+         The table below is computed with the follower law of `swath-core` and exact measurements, in a \
+         steady turn; the errors double with dt:\n\n",
         n3 = f(convex_need(0.0, 3)),
         n3f = f(convex_need(FRAC_PI_2, 3)),
         n2 = f(convex_need(0.0, 2)),
@@ -366,18 +386,36 @@ fn main() {
         ch1 = f(chosen.1),
     );
     euler_table(&mut out);
-    out.push_str(
-        "With Euler steps the errors are largest at the ends of the ellipse and, on the sine, larger at the \
-         crests (non-convex, radius 17) than at the troughs (radius 33): both of the paper's shapes at once. \
-         The simulator offers no such motion model (its integration is exact by design, DESIGN.md §2), and \
-         none of its limitation models grows with |ω₁| on both sides of a turn, so the non-convex shape is \
-         not reproduced here; doing so needs a simulator change (for instance a first-order motion option \
-         in the loop), which this study does not make.\n\n\
+    let _ = write!(
+        out,
+        "In a steady turn the Euler errors are largest at the ends of the ellipse and, on the sine, larger \
+         at the crests (non-convex, radius 17) than at the troughs (radius 33): both of the paper's shapes \
+         at once. The simulator offers the same step as `integration = \"euler\"` (DESIGN.md §2 keeps exact \
+         arcs as the model of a robot; Euler steps are for reproducing simulations that used them), and the \
+         Euler rows of the tables above run it in the loop, with the leader's own servo:\n\n\
+         - On the **sine** every peak of both followers falls on a non-convex part, as the paper says.\n\
+         - On the **ellipse**, with paper-convex's wall sensor range of 12, R2's peaks sit {w20}° to {w21}° \
+         past the ends but R3's {w30}° to {w31}°: some 25° past each end the leader's fit, and with it its \
+         turn rate, jumps several times (from 0.14 to −0.007 within a second). Exact arcs do not mind \
+         (the followers take ω₁ from the message), but each jump disturbs an Euler-stepped formation and \
+         adds a second bump past the end. With a range of 8 (still above d_w √2 ≈ 7.1; the leader's wall \
+         error is smaller too) the jumps are mostly gone and the peaks of both followers sit {e20}° to \
+         {e31}° from the ends (positive past them), two per lap.\n\n\
          ## The configuration shipped\n\n\
-         `swath reproduce` runs `paper-convex-limited` and `paper-nonconvex-limited`: the ideal cases with \
-         wheels of base 1 (at the rim of the default body) and a top wheel speed whose wheels are scaled \
-         together (`keep_curvature`), 2.15 on the ellipse and 1.3 on the sine. Their scenario files give the \
-         reasons, and the report places every peak from the run's own data.\n",
+         `swath reproduce` runs `paper-convex-euler` and `paper-nonconvex-euler`: the ideal cases with \
+         `integration = \"euler\"`, and on the ellipse a wall sensor range of 8. Their scenario files give \
+         the reasons, the report places every peak from the run's own data, and its error figures draw the \
+         steady part on its own scale. `paper-convex-limited` and `paper-nonconvex-limited` keep the best \
+         that a limitation of the robots can do: peaks at the ends {ch0}° to {ch1}° past them for the outer \
+         follower only, and on the wrong parts of the sine.\n",
+        w20 = f(euler_wide[0].0),
+        w21 = f(euler_wide[0].1),
+        w30 = f(euler_wide[1].0),
+        w31 = f(euler_wide[1].1),
+        e20 = f(euler[0].0.min(euler[1].0)),
+        e31 = f(euler[0].1.max(euler[1].1)),
+        ch0 = f(chosen.0),
+        ch1 = f(chosen.1),
     );
     print!("{out}");
 }

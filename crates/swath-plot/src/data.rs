@@ -147,6 +147,9 @@ pub struct RunData {
     pub frame_stride: u64,
     /// Errors of each follower, in robot order.
     pub errors: Vec<FollowerErrors>,
+    /// The scenario's settling time (`metrics.settle_time`), seconds: the error figure draws
+    /// the errors after it again, on their own scale.
+    pub settle_time: f64,
 }
 
 /// Reads the run folder `dir`: `scenario.toml`, `trajectory.csv`, `errors.csv`, `frames.csv`.
@@ -210,6 +213,7 @@ pub fn load(dir: &Path) -> Result<RunData, PlotError> {
         frame_count: 0,
         frame_stride: 1,
         errors: Vec::new(),
+        settle_time: scenario.metrics.settle_time,
     };
     read_trajectory(&dir.join("trajectory.csv"), &mut data)?;
     read_errors(&dir.join("errors.csv"), &mut data)?;

@@ -385,9 +385,20 @@ where
     let caption_font = theme.caption_font();
     let title = wrap(root, &format!("Formation errors — {}", data.name), &title_font, w - 2 * m)?;
     let title_h = title.len() as i32 * line_height(&title_font) + theme.px(10.0);
+    let time = time_range(data);
+    // After the transient the errors may be orders of magnitude below their start: the steady
+    // part gets a row of its own when the run goes on past the settling time.
+    let settle = data.settle_time;
+    let steady_row =
+        settle > time.0 && data.errors.iter().any(|e| e.d_err.last().is_some_and(|p| p.0 > settle));
+    let rows = if steady_row {
+        format!(" Top, the whole run; bottom, after the settling time (t ≥ {} s), on its own scale.", settle)
+    } else {
+        String::new()
+    };
     let caption = format!(
         "{prefix}{}: the formation errors of the followers against time. Left, the distance error \
-         Δd; right, the angle errors Δβ (solid) and γ (dashed) ({}).",
+         Δd; right, the angle errors Δβ (solid) and γ (dashed) ({}).{rows}",
         data.name,
         parameters(data)
     );
@@ -431,7 +442,6 @@ where
     let dlay = LegendLayout::new(&left, theme, &dl, panel_w)?;
     let alay = LegendLayout::new(&right, theme, &al, panel_w)?;
     let legend_h = dlay.height().max(alay.height()) + theme.px(8.0);
-    let time = time_range(data);
     let panels = [
         (&left, "Distance error", "Δd [length unit]", &distance, &dl, &dlay),
         (&right, "Angle errors", "Δβ, γ [rad]", &angles, &al, &alay),
@@ -447,32 +457,61 @@ where
             head_font.color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top)),
         ))?;
         let chart_area = area.clone().shrink((0, head_h), (pw.max(1), (ph - head_h - legend_h).max(1)));
-        let (y0, y1) = value_range(signals);
-        let yl = y_label_width(area, theme, (y0, y1), ph - head_h - legend_h)?;
-        let mut chart = ChartBuilder::on(&chart_area)
-            .margin(theme.px(12.0))
-            .x_label_area_size(x_label_height(theme))
-            .y_label_area_size(yl)
-            .build_cartesian_2d(time.0..time.1, y0..y1)?;
-        configure_axes(&mut chart, theme, &Axes { x_desc: "t [s]", y_desc })?;
-        if y0 < 0.0 && y1 > 0.0 && !signals.is_empty() {
-            chart.draw_series(std::iter::once(PathElement::new(
-                vec![(time.0, 0.0), (time.1, 0.0)],
-                BLACK.mix(0.45).stroke_width(1),
-            )))?;
-        }
-        for s in signals.iter().rev() {
-            draw_curve(&mut chart, theme, s.points, robot_color(s.robot).to_rgba(), theme.line(), s.stroke)?;
-        }
-        if signals.is_empty() {
-            let (cw, chh) = chart.plotting_area().dim_in_pixel();
-            chart.plotting_area().strip_coord_spec().draw(&Text::new(
-                "no followers",
-                (cw as i32 / 2, chh as i32 / 3),
-                theme.desc_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center)),
-            ))?;
+        if !steady_row {
+            error_chart(&chart_area, theme, time, y_desc, signals)?;
+        } else {
+            let (whole, after) = chart_area.split_vertically(chart_area.dim_in_pixel().1 as i32 * 11 / 20);
+            error_chart(&whole, theme, time, y_desc, signals)?;
+            let steady: Vec<Signal<'_>> = signals
+                .iter()
+                .map(|s| Signal {
+                    points: &s.points[s.points.partition_point(|p| p.0 < settle)..],
+                    label: String::new(),
+                    ..*s
+                })
+                .collect();
+            error_chart(&after, theme, (settle, time.1), y_desc, &steady)?;
         }
         layout.draw(area, theme, legend, pw / 2, ph - legend_h + theme.px(4.0))?;
+    }
+    Ok(())
+}
+
+/// One chart of the error figure: `signals` over `time`, a zero line, "no followers" if empty.
+fn error_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    theme: &Theme,
+    time: (f64, f64),
+    y_desc: &str,
+    signals: &[Signal<'_>],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (y0, y1) = value_range(signals);
+    let yl = y_label_width(area, theme, (y0, y1), area.dim_in_pixel().1 as i32)?;
+    let mut chart = ChartBuilder::on(area)
+        .margin(theme.px(12.0))
+        .x_label_area_size(x_label_height(theme))
+        .y_label_area_size(yl)
+        .build_cartesian_2d(time.0..time.1, y0..y1)?;
+    configure_axes(&mut chart, theme, &Axes { x_desc: "t [s]", y_desc })?;
+    if y0 < 0.0 && y1 > 0.0 && !signals.is_empty() {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(time.0, 0.0), (time.1, 0.0)],
+            BLACK.mix(0.45).stroke_width(1),
+        )))?;
+    }
+    for s in signals.iter().rev() {
+        draw_curve(&mut chart, theme, s.points, robot_color(s.robot).to_rgba(), theme.line(), s.stroke)?;
+    }
+    if signals.is_empty() {
+        let (cw, chh) = chart.plotting_area().dim_in_pixel();
+        chart.plotting_area().strip_coord_spec().draw(&Text::new(
+            "no followers",
+            (cw as i32 / 2, chh as i32 / 3),
+            theme.desc_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center)),
+        ))?;
     }
     Ok(())
 }

@@ -159,9 +159,12 @@ pub fn render(cases: &[CaseReport<'_>]) -> String {
         "<p>With ideal information and exact integration the formation error is zero once the ",
         "initial offsets have decayed (the built-ins <code>paper-convex</code> and ",
         "<code>paper-nonconvex</code> stay at rounding error), so the paper's peaks must come from a ",
-        "limitation. The runs here use the limited scenarios: the same cases with a top wheel speed ",
-        "that the outer follower reaches where the turn is sharpest. <code>docs/peaks.md</code> ",
-        "switches every candidate limitation on and off and explains the choice.</p>\n",
+        "limitation. <code>docs/peaks.md</code> switches every candidate on and off: of the limitations ",
+        "of sensing, communication and actuation, a top wheel speed puts the peaks at the ends of the ",
+        "ellipse for the outer follower only, and on the wrong parts of the sine; a first-order (Euler) ",
+        "motion update, which the paper's simulations behave like, puts the peaks of both followers ",
+        "where the paper has them in both cases. The runs here use it: each section names its ",
+        "scenario, and the verdicts below are computed from the runs.</p>\n",
     ));
     h.push_str("<h2>Summary</h2>\n<ul>\n");
     for case in cases {
@@ -209,8 +212,8 @@ fn summary(case: &CaseReport<'_>) -> String {
              (<span class=\"yes\">reproduced</span>)."
         ),
         (WallKind::Sine, false) if none_at(peaks, &limited) => format!(
-            "the peaks of the angle errors of {robots} fall on the convex parts of the wall, where the outer \
-             follower must go fastest, not on the non-convex parts the paper names \
+            "the peaks of the angle errors of {robots} fall on the convex parts of the wall, not on the \
+             non-convex parts the paper names \
              (<span class=\"no\">not reproduced</span>; see below and <code>docs/peaks.md</code>)."
         ),
         (WallKind::Sine, false) => format!(
@@ -503,7 +506,7 @@ fn errors_comparison(case: &CaseReport<'_>) -> String {
             let _ = write!(
                 s,
                 "{r} stays in formation to rounding error after the settling time (max |Δβ| {}, max |γ| {} rad): \
-                 the limitation never acts on it. ",
+                 the mechanism of this scenario never acts on it. ",
                 num(&f["beta_err"]["max"]),
                 num(&f["gamma"]["max"])
             );
@@ -540,27 +543,70 @@ fn errors_comparison(case: &CaseReport<'_>) -> String {
         }
     }
     if let Some(peaks) = case.peaks {
-        s.push_str(match peaks.wall {
-            WallKind::Ellipse => {
-                "The offsets are from the nearest end of the ellipse, in degrees of its parameter, positive past \
-                 it. In a steady turn at the leader's rate ω₁ each follower must run faster than the one before \
-                 it by Lω₁ (on the outside of the turn): the outer follower needs most where the leader's path is sharpest, at the ends, and only there does it \
-                 reach its top wheel speed; it falls behind (Δβ, then γ) and catches up as the turn eases, so \
-                 each peak sits just past an end. The paper: two peaks per lap where the curvature is highest. "
-            }
-            WallKind::Sine => {
-                "Along the sine the followers, on the side away from the wall, are outside the turn at the \
-                 troughs (convex parts, where the leader's path has its larger radius) and inside it at the \
-                 crests (non-convex parts, where the leader's path is sharpest). A top wheel speed binds only \
-                 where the outer follower must be fastest: at the convex parts. At the non-convex parts the \
-                 followers are slower than the leader and no wheel limit is reached. The paper's peaks at the \
-                 non-convex parts sit where the leader's path curvature is highest, as on the ellipse; \
-                 a mechanism that grows with that curvature whichever side the followers are on would put \
-                 them there, and none of the simulator's limitation models does (docs/peaks.md). "
-            }
-        });
+        s.push_str(explanation(peaks.wall, Mechanism::of(case.scenario_text)));
     }
     s
+}
+
+/// What makes the followers leave the formation in a reproduction's scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mechanism {
+    /// `integration = "euler"`.
+    Euler,
+    /// `[actuators]` with a top wheel speed.
+    WheelSpeed,
+    /// Anything else (or a scenario that does not load).
+    Other,
+}
+
+impl Mechanism {
+    fn of(scenario_text: &str) -> Mechanism {
+        match swath_sim::scenario::Scenario::from_toml_str(scenario_text) {
+            Ok(s) if s.integration == swath_sim::motion::Integration::Euler => Mechanism::Euler,
+            Ok(s) if s.actuators.is_some() => Mechanism::WheelSpeed,
+            _ => Mechanism::Other,
+        }
+    }
+}
+
+/// Why the errors peak where they do, for a wall and the scenario's mechanism.
+fn explanation(wall: WallKind, mechanism: Mechanism) -> &'static str {
+    match (wall, mechanism) {
+        (WallKind::Ellipse, Mechanism::Euler) => {
+            "The offsets are from the nearest end of the ellipse, in degrees of its parameter, positive past \
+             it. Each Euler step moves a robot along the heading it had at the start of the period, about \
+             v ω dt²/2 outside the arc it would drive; the law corrects that every period, so each follower \
+             settles at a small error that grows with the formation's turn rate ω₁. On the ellipse the \
+             leader's path is sharpest at the ends and gentlest at the top and bottom: the errors peak just \
+             past each end, where the followers' response to the rising turn rate is largest. The paper: two \
+             peaks per lap where the curvature is highest. "
+        }
+        (WallKind::Ellipse, _) => {
+            "The offsets are from the nearest end of the ellipse, in degrees of its parameter, positive past \
+             it. In a steady turn at the leader's rate ω₁ each follower must run faster than the one before \
+             it by Lω₁ (on the outside of the turn): the outer follower needs most where the leader's path is \
+             sharpest, at the ends, and only there does it reach its top wheel speed; it falls behind (Δβ, \
+             then γ) and catches up as the turn eases, so each peak sits just past an end. The paper: two \
+             peaks per lap where the curvature is highest. "
+        }
+        (WallKind::Sine, Mechanism::Euler) => {
+            "Along the sine the leader's path is sharpest at the crests (radius 25 − 8 = 17: the non-convex \
+             parts, where the followers are inside the turn) and gentlest at the troughs (25 + 8 = 33: the \
+             convex parts, where they are outside it). The error of the Euler steps grows with the turn rate \
+             whichever side of the turn the followers are on, so the peaks fall at the crests: on the \
+             non-convex parts, as the paper says. "
+        }
+        (WallKind::Sine, _) => {
+            "Along the sine the followers, on the side away from the wall, are outside the turn at the \
+             troughs (convex parts, where the leader's path has its larger radius) and inside it at the \
+             crests (non-convex parts, where the leader's path is sharpest). A top wheel speed binds only \
+             where the outer follower must be fastest: at the convex parts. At the non-convex parts the \
+             followers are slower than the leader and no wheel limit is reached. The paper's peaks at the \
+             non-convex parts sit where the leader's path curvature is highest, as on the ellipse; a \
+             mechanism that grows with that curvature whichever side the followers are on puts them there: \
+             Euler steps do (paper-nonconvex-euler, docs/peaks.md). "
+        }
+    }
 }
 
 /// HTML/XML text escape.

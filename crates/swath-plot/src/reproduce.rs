@@ -1,6 +1,6 @@
 //! `swath reproduce`: the paper's section-4 simulations, their figures and a report.
 //!
-//! [`reproduce`] runs each of [`CASES`] (the built-in limited scenarios), writes each run
+//! [`reproduce`] runs each of [`CASES`] (the built-in Euler-stepped scenarios), writes each run
 //! folder, its `peaks.json` ([`crate::peaks`]), the analogue of each of the paper's figures
 //! 7 to 12 as SVG and PNG with a caption naming the paper's figure, and `report.html`
 //! ([`crate::report`]). Layout of the output folder:
@@ -50,7 +50,7 @@ pub struct Case {
 pub const CASES: [Case; 2] = [
     Case {
         key: "convex",
-        scenario: "paper-convex-limited",
+        scenario: "paper-convex-euler",
         title: "The convex case: an ellipse",
         figures: [7, 8, 9],
         paper: [
@@ -67,7 +67,7 @@ pub const CASES: [Case; 2] = [
     },
     Case {
         key: "nonconvex",
-        scenario: "paper-nonconvex-limited",
+        scenario: "paper-nonconvex-euler",
         title: "The non-convex case: a sine",
         figures: [10, 11, 12],
         paper: [

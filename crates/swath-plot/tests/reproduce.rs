@@ -1,7 +1,7 @@
 //! `swath_plot::reproduce::reproduce` end to end, run once into a temporary folder: the twelve
 //! figures parse and decode and are not blank, the report is self-contained and every number
 //! in it comes from the runs' `metrics.json` / `peaks.json` or the scenario files, and the
-//! peaks fall where the study (docs/peaks.md) says — checked from the runs' CSV files with
+//! peaks fall where the paper says — checked from the runs' CSV files with
 //! code independent of `swath_plot::peaks`.
 
 use std::collections::BTreeSet;
@@ -304,14 +304,14 @@ fn scenario(name: &str) -> (Scenario, Wall) {
 
 /// The convex case. After the settling time, lap by lap (laps of the leader's nearest-wall-point
 /// ellipse parameter, from its first crossing of ±π/2), the two largest maxima a quarter lap
-/// apart of |Δβ| and of |γ| of every follower the limitation acts on lie within 20° of the
-/// parameters 0 and π (the ends x = ±20, where the curvature is highest) — one at each end.
-/// R2 needs at most 1.74 on its outer wheel, below the top speed 2.15, so it is never held back
-/// and stays at rounding error (below 1e-9: the ideal run is at 1e-13).
+/// apart of |Δβ| and of |γ| of each follower lie within 20° of the parameters 0 and π (the
+/// ends x = ±20, where the curvature is highest) — one at each end. With Euler steps both
+/// followers leave the formation by far more than rounding error (the exact run, paper-convex,
+/// stays below 1e-12).
 #[test]
-fn convex_peaks_are_within_20_degrees_of_the_ends() {
+fn convex_peaks_of_both_followers_are_within_20_degrees_of_the_ends() {
     let (dir, _) = output();
-    let (s, wall) = scenario("paper-convex-limited");
+    let (s, wall) = scenario(CASES[0].scenario);
     let run = series(&dir.join("convex"), s.metrics.settle_time, 2);
     let mut u = Vec::new();
     for &p in &run.leader {
@@ -332,11 +332,7 @@ fn convex_peaks_are_within_20_degrees_of_the_ends() {
         for (name, pick) in [("|Δβ|", 0), ("|γ|", 1)] {
             let value = |i: usize| if pick == 0 { e[i].0 } else { e[i].1 };
             let max = (0..e.len()).map(value).fold(0.0, f64::max);
-            if robot == 2 {
-                assert!(max < 1e-9, "R2 {name} {max}: R2 is never limited");
-                continue;
-            }
-            assert!(max > 1e-3, "R3 {name} {max}: the limitation acts on R3");
+            assert!(max > 1e-6, "R{robot} {name} {max}: the Euler steps act on every follower");
             for lap in &laps {
                 let mut order = lap.clone();
                 order.sort_by(|&i, &j| value(j).total_cmp(&value(i)));
@@ -351,31 +347,29 @@ fn convex_peaks_are_within_20_degrees_of_the_ends() {
                     let (to_zero, to_pi) = (t.abs(), PI - t.abs());
                     assert!(
                         to_zero.min(to_pi) <= 20_f64.to_radians(),
-                        "R3 {name}: peak {} at parameter {:.1}°, {:.1}° from an end",
+                        "R{robot} {name}: peak {} at parameter {:.1}°, {:.1}° from an end",
                         value(i),
                         t.to_degrees(),
                         to_zero.min(to_pi).to_degrees()
                     );
                     ends.push(to_zero < to_pi);
                 }
-                assert_ne!(ends[0], ends[1], "R3 {name}: one peak at each end");
+                assert_ne!(ends[0], ends[1], "R{robot} {name}: one peak at each end");
             }
         }
     }
 }
 
-/// The non-convex case, against the paper. The robots are below y = 5 + 4 sin(0.1 x), with
+/// The non-convex case, as the paper has it. The robots are below y = 5 + 4 sin(0.1 x), with
 /// y'' = −0.04 sin(0.1 x): where y'' > 0 (troughs) the wall bulges toward them, convex as the
-/// ellipse seen from outside; where y'' < 0 (crests) they are inside its bend, non-convex. The
-/// paper puts the peaks on the non-convex parts; with a top wheel speed, the one limitation
-/// that reproduces the convex case, they fall on the convex parts, where the outer follower is
-/// outside the turn and fastest (docs/peaks.md). This test pins that finding: in each period
-/// 20π of x after the settling time, the largest |Δβ| and |γ| of R3 are where y'' > 0, and
-/// their largest values on the non-convex parts are below a tenth of those on the convex ones.
+/// ellipse seen from outside; where y'' < 0 (crests) they are inside its bend, non-convex. In
+/// each period 20π of x after the settling time, the largest |Δβ| and |γ| of each follower are
+/// where y'' < 0, and their largest values on the convex parts are below half of those on the
+/// non-convex ones.
 #[test]
-fn nonconvex_peaks_fall_on_the_convex_parts_not_the_papers_non_convex_ones() {
+fn nonconvex_peaks_of_both_followers_fall_on_the_non_convex_parts() {
     let (dir, _) = output();
-    let (s, wall) = scenario("paper-nonconvex-limited");
+    let (s, wall) = scenario(CASES[1].scenario);
     let WallShape::Sine { offset, amplitude, frequency, .. } = s.wall.clone().unwrap() else {
         panic!("a sine")
     };
@@ -394,23 +388,33 @@ fn nonconvex_peaks_fall_on_the_convex_parts_not_the_papers_non_convex_ones() {
         .map(|start| (0..x.len()).filter(|&i| (start..start + period).contains(&x[i])).collect())
         .collect();
     assert_eq!(windows.len(), 2, "two whole periods after the settling time");
-    let e = &run.errors[1];
-    assert!(run.errors[0].iter().all(|&(b, g)| b < 1e-9 && g < 1e-9), "R2 is never limited");
-    for (name, pick) in [("|Δβ|", 0), ("|γ|", 1)] {
-        let value = |i: usize| if pick == 0 { e[i].0 } else { e[i].1 };
-        for w in &windows {
-            let top = *w.iter().max_by(|&&i, &&j| value(i).total_cmp(&value(j))).unwrap();
-            assert!(y2(x[top]) > 0.0, "R3 {name}: peak at x = {:.1} where y'' = {:.4}", x[top], y2(x[top]));
-        }
-        let (mut convex, mut non_convex) = (0.0_f64, 0.0_f64);
-        for (i, &xi) in x.iter().enumerate() {
-            if y2(xi) > 0.0 {
-                convex = convex.max(value(i));
-            } else {
-                non_convex = non_convex.max(value(i));
+    for (k, e) in run.errors.iter().enumerate() {
+        let robot = k + 2;
+        for (name, pick) in [("|Δβ|", 0), ("|γ|", 1)] {
+            let value = |i: usize| if pick == 0 { e[i].0 } else { e[i].1 };
+            for w in &windows {
+                let top = *w.iter().max_by(|&&i, &&j| value(i).total_cmp(&value(j))).unwrap();
+                assert!(
+                    y2(x[top]) < 0.0,
+                    "R{robot} {name}: peak at x = {:.1} where y'' = {:.4}",
+                    x[top],
+                    y2(x[top])
+                );
             }
+            let (mut convex, mut non_convex) = (0.0_f64, 0.0_f64);
+            for (i, &xi) in x.iter().enumerate() {
+                if y2(xi) > 0.0 {
+                    convex = convex.max(value(i));
+                } else {
+                    non_convex = non_convex.max(value(i));
+                }
+            }
+            assert!(non_convex > 1e-7, "R{robot} {name} {non_convex}: the Euler steps act on it");
+            assert!(
+                convex < 0.5 * non_convex,
+                "R{robot} {name}: convex {convex} against non-convex {non_convex}"
+            );
         }
-        assert!(non_convex < 0.1 * convex, "R3 {name}: non-convex {non_convex} against convex {convex}");
     }
 }
 

@@ -5,6 +5,7 @@
 //!   through parry2d-f64.
 //! - [`sensing`]: range sensors, the followers' relative sensor, the message link.
 //! - [`actuators::DiffDrive`]: differential-drive wheel limits.
+//! - [`motion::Integration`]: the motion model (the exact arc; forward Euler for reproductions).
 //! - [`sim::Simulation`]: the time loop (world → sensors → controllers → limits → exact arc),
 //!   observed through the [`sim::Observer`] trait.
 //! - [`metrics`] and [`record`]: ground-truth metrics and the streaming, atomic run folder.
@@ -24,6 +25,7 @@
 pub mod actuators;
 pub mod bench;
 pub mod metrics;
+pub mod motion;
 pub mod record;
 pub mod rng;
 pub mod scenario;

@@ -9,7 +9,7 @@
 use core::f64::consts::FRAC_PI_2;
 
 use swath_core::follower::{Command, FollowerLaw, FormationErrors, PredecessorMessage};
-use swath_core::math::{Pose, Vec2, arc_step, wrap_angle};
+use swath_core::math::{Pose, Vec2, wrap_angle};
 use swath_core::scripted::{ScriptEntry, ScriptedLeader};
 use swath_core::servo::{ServoEvent, ServoInput, ServoMode, WallReturn, WallServo};
 
@@ -193,7 +193,8 @@ impl Simulation {
         let leader = match &scenario.leader.mode {
             LeaderMode::Servo(s) => {
                 // The odometry frame is where the leader starts; its estimate starts exact.
-                let odometry = Odometry::new(leader_start, scenario.sensing.odometry);
+                let odometry = Odometry::new(leader_start, scenario.sensing.odometry)
+                    .with_integration(scenario.integration);
                 LeaderController::Servo {
                     servo: Box::new(WallServo::new(s.params, odometry.pose())),
                     odometry: Box::new((odometry, stream(scenario.seed, 1, Device::Odometry))),
@@ -449,7 +450,7 @@ impl Simulation {
             if !row.command.is_finite() {
                 return Err(SimError::NonFinite { robot: i + 1, quantity: "command", t });
             }
-            let mut next = arc_step(row.pose, row.command.v, row.command.omega, dt);
+            let mut next = self.scenario.integration.step(row.pose, row.command.v, row.command.omega, dt);
             if !next.is_finite() {
                 return Err(SimError::NonFinite { robot: i + 1, quantity: "pose", t });
             }

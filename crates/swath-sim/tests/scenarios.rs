@@ -7,7 +7,8 @@ use proptest::prelude::*;
 use swath_core::follower::Side;
 use swath_core::math::{Pose, Vec2};
 use swath_sim::scenario::{
-    LeaderMode, Saturation, Scenario, ScenarioError, builtin, builtins, json_schema, load, load_text,
+    Integration, LeaderMode, Saturation, Scenario, ScenarioError, builtin, builtins, json_schema, load,
+    load_text,
 };
 use swath_sim::wall::WallShape;
 
@@ -181,6 +182,21 @@ fn actuators_table() {
     assert_eq!((a.wheel_base, a.max_wheel_speed, a.saturation), (0.3, 1.5, Saturation::PerWheel));
     let s = overridden(BASE, &["actuators={wheel_base=0.3, max_wheel_speed=1.5}"]).unwrap();
     assert_eq!(s.actuators.unwrap().saturation, Saturation::KeepCurvature);
+}
+
+/// The motion model is exact unless a file asks for Euler steps; only those two are known, and
+/// an exact scenario as run (`scenario.toml`) does not mention it.
+#[test]
+fn integration_key() {
+    assert_eq!(overridden(BASE, &[]).unwrap().integration, Integration::Exact);
+    let s = overridden(BASE, &["integration=\"euler\""]).unwrap();
+    assert_eq!(s.integration, Integration::Euler);
+    let msg = bad(BASE, &["integration=\"rk4\""]);
+    assert!(msg.contains("integration: unknown variant `rk4`, expected `exact` or `euler`"), "{msg}");
+    let (_, as_run) = load_text(BASE, &[], None).unwrap();
+    assert!(!as_run.contains("integration"), "{as_run}");
+    let (_, as_run) = load_text(BASE, &["integration=\"euler\"".into()], None).unwrap();
+    assert!(as_run.contains("integration = \"euler\""), "{as_run}");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -52,7 +52,7 @@ enum Cmd {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Reproduce the paper's simulations: run its two cases (the limited built-ins), draw its
+    /// Reproduce the paper's simulations: run its two cases (the Euler-stepped built-ins), draw its
     /// Fig. 7 to 12 as SVG and PNG, and write a self-contained report.html, into one folder.
     Reproduce {
         /// Output folder. Replaced if it holds a previous reproduction.

@@ -176,7 +176,9 @@ fn scenarios_lists_the_builtins() {
             "paper-nonconvex-noisy",
             "khepera-ellipse",
             "paper-convex-limited",
-            "paper-nonconvex-limited"
+            "paper-nonconvex-limited",
+            "paper-convex-euler",
+            "paper-nonconvex-euler"
         ]
     );
     for line in out.lines() {

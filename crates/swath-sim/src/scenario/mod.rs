@@ -34,8 +34,8 @@ use swath_core::servo::ServoParams;
 
 pub use error::ScenarioError;
 pub use raw::{
-    RawActuatorPreset, RawActuators, RawFault, RawFaultKind, RawFormation, RawGains, RawLeader,
-    RawLeaderMode, RawMetrics, RawSaturation, RawScenario, RawSide, RawWall,
+    RawActuatorPreset, RawActuators, RawFault, RawFaultKind, RawFormation, RawGains, RawIntegration,
+    RawLeader, RawLeaderMode, RawMetrics, RawSaturation, RawScenario, RawSide, RawWall,
 };
 pub use raw_sensing::{
     RawLink, RawMount, RawOdometry, RawPlacedMount, RawPreset, RawRange, RawRelative, RawRelativeMode,
@@ -45,6 +45,7 @@ pub use validate::sensing::{MAX_MOUNTS, MAX_RAYS};
 pub use validate::{MAX_FIT_POINTS, MAX_FOLLOWERS, MAX_STEPS};
 
 pub use crate::actuators::Saturation;
+pub use crate::motion::Integration;
 pub use crate::sensing::SensingSpec;
 use crate::wall::WallShape;
 
@@ -66,6 +67,8 @@ pub struct Scenario {
     pub record_every: u32,
     /// Number of control steps, `round(duration / dt)`; in 1..=[`MAX_STEPS`].
     pub steps: u64,
+    /// How poses advance over a period: exact arcs unless the scenario asks for Euler steps.
+    pub integration: Integration,
     /// The wall, already checked by [`crate::wall::Wall::new`]. Always present for a servo leader.
     pub wall: Option<WallShape>,
     /// The leader R_1.
@@ -216,7 +219,7 @@ impl TryFrom<&RawScenario> for Scenario {
     }
 }
 
-static BUILTINS: [(&str, &str, &str); 12] = [
+static BUILTINS: [(&str, &str, &str); 14] = [
     (
         "paper-convex",
         "The paper's ellipse, followed from outside by a servoing leader and two followers",
@@ -269,13 +272,23 @@ static BUILTINS: [(&str, &str, &str); 12] = [
     ),
     (
         "paper-convex-limited",
-        "paper-convex with a top wheel speed: the paper's two angle-error peaks per lap (swath reproduce)",
+        "paper-convex with a top wheel speed: peaks at the ends, outer follower only (docs/peaks.md)",
         include_str!("../../../../scenarios/paper-convex-limited.toml"),
     ),
     (
         "paper-nonconvex-limited",
-        "paper-nonconvex with a top wheel speed, as swath reproduce runs it",
+        "paper-nonconvex with a top wheel speed: peaks on the convex parts (docs/peaks.md)",
         include_str!("../../../../scenarios/paper-nonconvex-limited.toml"),
+    ),
+    (
+        "paper-convex-euler",
+        "paper-convex with Euler steps: two angle-error peaks per lap at the ends (swath reproduce)",
+        include_str!("../../../../scenarios/paper-convex-euler.toml"),
+    ),
+    (
+        "paper-nonconvex-euler",
+        "paper-nonconvex with Euler steps: peaks on the non-convex parts (swath reproduce)",
+        include_str!("../../../../scenarios/paper-nonconvex-euler.toml"),
     ),
 ];
 

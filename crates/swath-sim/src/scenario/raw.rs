@@ -78,6 +78,11 @@ pub struct RawScenario {
     #[serde(default = "default_record_every")]
     #[schemars(range(min = 1, max = 4294967295u32))]
     pub record_every: i64,
+    /// Motion model: "exact" (default: the exact arc of the held command, DESIGN.md §2) or
+    /// "euler" (one forward Euler step of eq. (1) per period; for reproducing simulations that
+    /// integrated that way, such as the paper's: docs/peaks.md).
+    #[serde(default, skip_serializing_if = "RawIntegration::is_exact")]
+    pub integration: RawIntegration,
     /// The wall. Optional when the leader is scripted; required for leader.mode = "servo".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "RawWall")]
@@ -492,6 +497,23 @@ fn default_gain_b() -> f64 {
 }
 fn default_gain_c() -> f64 {
     DEFAULT_GAINS[2]
+}
+
+/// The motion model of `integration`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RawIntegration {
+    /// The exact arc of the held command.
+    #[default]
+    Exact,
+    /// One forward Euler step of eq. (1) per control period.
+    Euler,
+}
+
+impl RawIntegration {
+    fn is_exact(&self) -> bool {
+        *self == RawIntegration::Exact
+    }
 }
 
 /// How wheel speeds beyond the limit are brought back.

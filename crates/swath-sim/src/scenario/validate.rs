@@ -6,8 +6,8 @@ use swath_core::servo::ServoParams;
 
 use super::raw::*;
 use super::{
-    ActuatorSpec, Fault, FaultKind, FormationSpec, LeaderMode, LeaderSpec, MetricsSpec, Saturation, Scenario,
-    ScenarioError, ScriptedCommand, ServoSpec,
+    ActuatorSpec, Fault, FaultKind, FormationSpec, Integration, LeaderMode, LeaderSpec, MetricsSpec,
+    Saturation, Scenario, ScenarioError, ScriptedCommand, ServoSpec,
 };
 use crate::wall::{Wall, WallShape};
 
@@ -161,6 +161,10 @@ impl RawScenario {
             seed,
             record_every,
             steps,
+            integration: match self.integration {
+                RawIntegration::Exact => Integration::Exact,
+                RawIntegration::Euler => Integration::Euler,
+            },
             wall,
             leader,
             formation,

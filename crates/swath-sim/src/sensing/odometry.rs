@@ -2,7 +2,9 @@
 //! with the exact arc of the measured wheel travel.
 
 use swath_core::follower::Command;
-use swath_core::math::{Pose, arc_step};
+use swath_core::math::Pose;
+
+use crate::motion::Integration;
 
 use crate::rng::Rng;
 
@@ -45,11 +47,12 @@ impl OdometryParams {
 /// Each period the applied command `(v, ω)` turns the wheels by `(v ∓ ω b/2)·dt` (left,
 /// right); slip scales each by `1 + N(0, slip²)`; the encoders keep the cumulative measured
 /// travel and count whole ticks of it (`floor(travel / resolution)`), so quantisation never
-/// accumulates: the error of each wheel stays below one tick. The pose moves by the exact arc
+/// accumulates: the error of each wheel stays below one tick. The pose moves by the arc (or Euler step)
 /// of the counted travel, `Δs = (Δl + Δr)/2`, `Δφ = (Δr − Δl)/b`.
 ///
-/// With [`OdometryParams::is_ideal`] the pose is `arc_step(pose, v, ω, dt)`, the world's own
-/// integration, so an odometry started at the true pose tracks it bit for bit.
+/// With [`OdometryParams::is_ideal`] the pose is `integration.step(pose, v, ω, dt)`, the
+/// world's own integration ([`Odometry::with_integration`]; the exact arc by default), so an
+/// odometry started at the true pose tracks it bit for bit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Odometry {
     params: OdometryParams,
@@ -58,13 +61,20 @@ pub struct Odometry {
     travel: [f64; 2],
     /// Ticks counted so far on each wheel.
     ticks: [f64; 2],
+    /// How the counted travel becomes a pose: as the world integrates.
+    integration: Integration,
 }
 
 impl Odometry {
     /// Odometry whose frame is fixed at `initial` (pass the robot's true start pose for an
     /// odometry frame equal to the world frame).
     pub fn new(initial: Pose, params: OdometryParams) -> Odometry {
-        Odometry { params, pose: initial, travel: [0.0; 2], ticks: [0.0; 2] }
+        Odometry { params, pose: initial, travel: [0.0; 2], ticks: [0.0; 2], integration: Integration::Exact }
+    }
+
+    /// The same odometry integrating as `integration` does (the world's motion model).
+    pub fn with_integration(self, integration: Integration) -> Odometry {
+        Odometry { integration, ..self }
     }
 
     /// Its parameters.
@@ -84,7 +94,7 @@ impl Odometry {
     pub fn update(&mut self, applied: Command, dt: f64, rng: &mut Rng) -> Pose {
         let p = self.params;
         if p.is_ideal() {
-            self.pose = arc_step(self.pose, applied.v, applied.omega, dt);
+            self.pose = self.integration.step(self.pose, applied.v, applied.omega, dt);
             return self.pose;
         }
         let half = 0.5 * p.wheel_base * applied.omega;
@@ -103,7 +113,8 @@ impl Odometry {
             }
         }
         let [left, right] = wheel;
-        self.pose = arc_step(self.pose, 0.5 * (left + right), (right - left) / p.wheel_base, 1.0);
+        self.pose =
+            self.integration.step(self.pose, 0.5 * (left + right), (right - left) / p.wheel_base, 1.0);
         self.pose
     }
 }
