@@ -184,7 +184,11 @@ fn scenarios_lists_the_builtins() {
             "paper-nonconvex-noisy",
             "khepera-ellipse",
             "paper-convex-limited",
-            "paper-nonconvex-limited"
+            "paper-nonconvex-limited",
+            "paper-convex-euler",
+            "paper-nonconvex-euler",
+            "field-ellipse",
+            "field-polygon",
         ]
     );
     for line in out.lines() {
