@@ -16,12 +16,15 @@
 //! the boundary's smallest radius of curvature (`b²/a` for an ellipse), so the leader estimates
 //! the smallest radius of curvature of the last lap's inner track (circumradius of point
 //! triples one swath apart) and, when the next lap's `n·L` would exceed it, switches to passes.
-//! Later laps servo the last lap's inner track at `L − overlap`, joined from the leader's present
-//! position by a straight "bridge" (a line of virtual points it places itself).
+//! A later lap (only with `mission.max_laps` > 1; default 1) makes a quarter turn toward the
+//! followers and servoes the last lap's inner track at `L − overlap`. **This transition is not
+//! reliable**: on a circle it ends outside the track and the leader servoes it from the wrong
+//! side (docs/coverage.md).
 //!
 //! **Passes.** The remaining core (inside the last lap's inner track) is swept back and forth.
-//! Pass 1 servoes the last lap's inner track (bridged as above); at its end the formation makes
-//! a U-turn toward the uncovered side. The formation keeps its side (followers stay on the same
+//! A quarter turn toward the followers (radius `(n − ½)·L`) points the formation along the
+//! core; pass 1 servoes the part of the lap's inner track ahead of the leader on its wall side;
+//! at its end the formation makes a U-turn toward the uncovered side. The formation keeps its side (followers stay on the same
 //! side of the leader), so passes alternate: a *near* pass has the leader next to the previous
 //! swath (it servoes the previous pass's outermost track, the leader's own, with the track on
 //! the lap's wall side); a *far* pass has the leader on the far edge and servoes the previous
@@ -77,6 +80,8 @@ enum Phase {
         speed: f64,
         angle: f64,
         next_far: bool,
+        /// A lap follows instead of a pass.
+        then_lap: bool,
     },
     Done,
 }
@@ -229,7 +234,7 @@ impl Mission {
                 let home =
                     self.own.first().is_some_and(|p| (est.position() - *p).norm() <= 0.5 * self.swath());
                 if -sign * (self.heading - self.segment_heading) >= TAU && home {
-                    self.end_lap(est);
+                    self.end_lap();
                     return self.plan_after_change();
                 }
                 if self.laps == 0 { Plan::ServoReal } else { Plan::ServoVirtual }
@@ -248,8 +253,12 @@ impl Mission {
                 }
                 Plan::ServoVirtual
             }
-            Phase::Turn { sign: turn_sign, radius, speed, angle, next_far } => {
+            Phase::Turn { sign: turn_sign, radius, speed, angle, next_far, then_lap } => {
                 if turn_sign * (self.heading - self.segment_heading) >= angle - 1e-9 {
+                    if then_lap {
+                        self.start_lap();
+                        return self.plan_after_change();
+                    }
                     self.start_pass(est, next_far);
                     return self.plan_after_change();
                 }
@@ -276,7 +285,7 @@ impl Mission {
         self.own.clear();
     }
 
-    fn end_lap(&mut self, est: Pose) {
+    fn end_lap(&mut self) {
         self.laps += 1;
         self.events.push(MissionEvent { ended: format!("lap {}", self.laps), name: "mission:lap_end" });
         let track = std::mem::take(&mut self.received);
@@ -295,22 +304,28 @@ impl Mission {
             let radius = (self.robots as f64 - 0.5) * self.spacing;
             self.begin_segment();
             self.next_wall = None;
-            self.phase =
-                Phase::Turn { sign: side, radius, speed: self.base.speed, angle: PI / 2.0, next_far: false };
+            self.phase = Phase::Turn {
+                sign: side,
+                radius,
+                speed: self.base.speed,
+                angle: PI / 2.0,
+                next_far: false,
+                then_lap: false,
+            };
         } else {
+            // Inward by a quarter turn toward the followers, then the next lap servoes the last
+            // lap's inner track (the leader meets it at an angle and turns onto it).
+            let side = -self.lap_wall_sign();
+            let radius = (self.robots as f64 - 0.5) * self.spacing;
             self.begin_segment();
-            self.phase = Phase::Lap;
-            let mut points = bridge_track(
-                &self.core_points,
-                est,
-                self.lap_wall_sign(),
-                self.params(false).wall_distance,
-                self.swath(),
-            );
-            // A full loop (and a little) of the previous lap's track.
-            points.truncate(self.core_points.len() + 4 * (self.swath() / TRACK_SPACING) as usize);
-            self.virtual_wall = open_wall(&points);
-            self.pending_restart = Some(self.params(false));
+            self.phase = Phase::Turn {
+                sign: side,
+                radius,
+                speed: self.base.speed,
+                angle: PI / 2.0,
+                next_far: false,
+                then_lap: true,
+            };
         }
     }
 
@@ -345,7 +360,8 @@ impl Mission {
             (side, (n - 0.5) * l - 0.5 * self.spec.overlap, self.base.speed)
         };
         self.begin_segment();
-        self.phase = Phase::Turn { sign: turn_sign, radius, speed, angle: PI, next_far: !far };
+        self.phase =
+            Phase::Turn { sign: turn_sign, radius, speed, angle: PI, next_far: !far, then_lap: false };
     }
 
     fn start_pass(&mut self, est: Pose, far: bool) {
@@ -374,6 +390,16 @@ impl Mission {
         self.virtual_wall = open_wall(&points);
         self.phase = Phase::Pass { far };
         self.pending_restart = Some(self.params(far));
+    }
+
+    fn start_lap(&mut self) {
+        self.begin_segment();
+        self.virtual_wall = closed_wall(&self.core_points);
+        self.phase = Phase::Lap;
+        self.pending_restart = Some(self.params(false));
+        if self.virtual_wall.is_none() {
+            self.finish();
+        }
     }
 
     fn finish(&mut self) {
@@ -454,26 +480,6 @@ fn min_radius_of_curvature(track: &[Vec2], step: f64) -> Option<f64> {
         best = Some(best.map_or(r, |m: f64| m.min(r)));
     }
     best
-}
-
-/// The track from the point nearest `est` onward (wrapping round the closed track once),
-/// started `4·swath` ahead and joined from the leader by a straight bridge: a line of points at
-/// `distance` on the leader's wall side (`wall_sign` +1: left), which the leader places itself.
-fn bridge_track(track: &[Vec2], est: Pose, wall_sign: f64, distance: f64, swath: f64) -> Vec<Vec2> {
-    if track.is_empty() {
-        return Vec::new();
-    }
-    let nearest = (0..track.len())
-        .min_by(|&i, &j| (track[i] - est.position()).norm().total_cmp(&(track[j] - est.position()).norm()))
-        .unwrap_or(0);
-    let ahead = (4.0 * swath / TRACK_SPACING) as usize;
-    let join = (nearest + ahead) % track.len();
-    let start = est.position() + Vec2::from_angle(est.phi + wall_sign * PI / 2.0) * distance;
-    let q = track[join];
-    let steps = (((q - start).norm() / TRACK_SPACING).ceil() as usize).max(1);
-    let mut points: Vec<Vec2> = (0..steps).map(|s| start + (q - start) * (s as f64 / steps as f64)).collect();
-    points.extend((0..track.len()).map(|k| track[(join + k) % track.len()]));
-    points
 }
 
 /// The longest run (in the closed track's order) of points ahead of `est` and more than

@@ -109,3 +109,18 @@ fn field_ellipse_with_robotarium_sensing() {
     assert!(c.covered_fraction.unwrap() >= 0.95, "{:?}", c.covered_fraction);
     assert!(c.overlap_fraction < 0.15, "{}", c.overlap_fraction);
 }
+
+/// field-polygon (L-shaped, 3075): the lap turns on the spot in the concave corners and
+/// backtracks round the convex one, and one pass along the bottom is all the depth check allows
+/// (measured: 88.2 % covered, 25.2 % overlap; docs/coverage.md says why).
+#[test]
+fn field_polygon_numbers() {
+    let (scenario, _) = load("field-polygon", &[], None).expect("built-in");
+    let m = run(scenario);
+    let c = m.coverage.expect("coverage");
+    assert!((c.region_area.unwrap() - 3075.0).abs() <= 250.0 * 0.1, "{:?}", c.region_area);
+    assert!(c.covered_fraction.unwrap() > 0.85, "{:?}", c.covered_fraction);
+    assert!(c.overlap_fraction < 0.3, "{}", c.overlap_fraction);
+    let segments: Vec<&str> = c.progress.iter().map(|s| s.segment.as_str()).collect();
+    assert_eq!(segments, ["lap 1", "pass 1", "done", "end"]);
+}

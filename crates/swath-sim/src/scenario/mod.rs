@@ -96,7 +96,7 @@ pub struct Scenario {
 pub struct MissionSpec {
     /// Width by which each swath overlaps the previous one, length; in [0, tool width).
     pub overlap: f64,
-    /// Most laps before the back-and-forth passes; >= 1.
+    /// Most laps before the back-and-forth passes; in 1..=1000 (default 1).
     pub max_laps: u32,
 }
 

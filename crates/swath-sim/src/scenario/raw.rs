@@ -171,8 +171,8 @@ pub struct RawMission {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "f64", extend("minimum" = 0))]
     pub overlap: Option<f64>,
-    /// Most laps before the passes, integer in 1..=1000. Default 1000 (laps go on until the
-    /// next would fold).
+    /// Most laps before the passes, integer in 1..=1000. Default 1. Laps go on until this many
+    /// or until the next would fold; the transition into a second lap is not reliable yet.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "i64", range(min = 1, max = 1000))]
     pub max_laps: Option<i64>,

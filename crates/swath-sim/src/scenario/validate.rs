@@ -600,6 +600,6 @@ fn mission(
             format!(">= 0 and < coverage.tool_width ({})", coverage.tool_width),
         ));
     }
-    let max_laps = integer("mission.max_laps", raw.max_laps.unwrap_or(1000), 1, 1000)? as u32;
+    let max_laps = integer("mission.max_laps", raw.max_laps.unwrap_or(1), 1, 1000)? as u32;
     Ok(MissionSpec { overlap, max_laps })
 }
