@@ -184,3 +184,73 @@ where
         draw_wall_of(chart, &theme, data)
     })
 }
+
+/// One point of a mission's progress: what ended, when (s), covered and overlap fractions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    /// `lap 1`, `pass 2`, …
+    pub segment: String,
+    /// Seconds.
+    pub t: f64,
+    /// Covered fraction of the field.
+    pub covered: f64,
+    /// Overlap over covered area.
+    pub overlap: f64,
+}
+
+/// Coverage against laps and passes: the covered and overlap fractions at the end of each.
+pub fn draw_progress<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    data: &RunData,
+    progress: &[Progress],
+    prefix: &str,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let theme = Theme::new(root.dim_in_pixel());
+    root.fill(&WHITE)?;
+    let t_end = progress.iter().map(|p| p.t).fold(1e-9, f64::max);
+    let (w, h) = root.dim_in_pixel();
+    let m = theme.margin();
+    let (top, rest) = root.split_vertically(theme.px(40.0) + m);
+    top.draw(&Text::new(
+        format!("Coverage against laps and passes — {}", data.name),
+        (m, m),
+        theme.title_font().into_text_style(&top),
+    ))?;
+    let (chart_area, bottom) = rest.split_vertically(h as i32 - theme.px(40.0) - m - theme.px(50.0));
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin(theme.px(16.0))
+        .x_label_area_size(theme.px(40.0))
+        .y_label_area_size(theme.px(56.0))
+        .build_cartesian_2d(0.0..t_end * 1.05, 0.0..100.0)?;
+    crate::draw::configure_axes(
+        &mut chart,
+        &theme,
+        &crate::draw::Axes { x_desc: "t [s]", y_desc: "% of the field" },
+    )?;
+    let covered: Vec<(f64, f64)> =
+        std::iter::once((0.0, 0.0)).chain(progress.iter().map(|p| (p.t, 100.0 * p.covered))).collect();
+    let overlap: Vec<(f64, f64)> =
+        std::iter::once((0.0, 0.0)).chain(progress.iter().map(|p| (p.t, 100.0 * p.overlap))).collect();
+    chart.draw_series(LineSeries::new(covered.clone(), ONCE.stroke_width(theme.line() + 1)))?;
+    chart.draw_series(covered.iter().skip(1).map(|&p| Circle::new(p, theme.px(4.0), ONCE.filled())))?;
+    chart.draw_series(LineSeries::new(overlap.clone(), TWICE.stroke_width(theme.line() + 1)))?;
+    chart.draw_series(overlap.iter().skip(1).map(|&p| Circle::new(p, theme.px(4.0), TWICE.filled())))?;
+    let font = theme.caption_font();
+    for p in progress.iter().filter(|p| p.segment != "end" && p.segment != "done") {
+        chart.draw_series(std::iter::once(Text::new(
+            format!("{} {:.1} %", p.segment, 100.0 * p.covered),
+            (p.t, (100.0 * p.covered + 4.0).min(97.0)),
+            font.clone().into_text_style(&chart_area),
+        )))?;
+    }
+    let caption = format!(
+        "{prefix}{}: covered fraction of the field (light) and overlap over covered area (dark) at the end of each lap and pass.",
+        data.name
+    );
+    bottom.draw(&Text::new(caption, (m, theme.px(10.0)), font.into_text_style(&bottom)))?;
+    let _ = w;
+    Ok(())
+}

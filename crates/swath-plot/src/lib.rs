@@ -10,7 +10,9 @@
 //! - `errors`: each follower's distance error Δd (left) and angle errors Δβ and γ (right)
 //!   against time (paper Fig. 9 and 12);
 //! - `coverage`, when the run folder has a `coverage.pgm`: the cells covered once, twice or
-//!   more, and missed inside the field, with the numbers of `metrics.json` in the caption.
+//!   more, and missed inside the field, with the numbers of `metrics.json` in the caption;
+//! - `coverage-progress`, for a coverage mission: covered and overlap fractions at the end of
+//!   each lap and pass.
 //!
 //! The CSV files are streamed, one row in memory at a time, and each curve is decimated to at
 //! most [`MAX_POINTS_PER_CURVE`] points: an error signal keeps the first, last, smallest and
@@ -165,8 +167,59 @@ pub fn plot_run(run_dir: &Path, out_dir: &Path, opts: &PlotOptions) -> Result<Ve
         let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
         write_atomic(&path, &png)?;
         written.push(path);
+        let progress = coverage_progress(&run_dir.join("metrics.json"))?;
+        if progress.iter().any(|p| p.segment != "end") {
+            let path = out_dir.join("coverage-progress.svg");
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+                coverage_map::draw_progress(&root, &data, &progress, &prefix)
+                    .and_then(|()| Ok(root.present()?))
+                    .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+            }
+            write_atomic(&path, svg.as_bytes())?;
+            written.push(path);
+            let path = out_dir.join("coverage-progress.png");
+            let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
+            {
+                let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
+                coverage_map::draw_progress(&root, &data, &progress, &prefix)
+                    .and_then(|()| Ok(root.present()?))
+                    .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+            }
+            let png =
+                encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
+            write_atomic(&path, &png)?;
+            written.push(path);
+        }
     }
     Ok(written)
+}
+
+/// The coverage progress of `metrics.json` (laps and passes of a mission, then the end).
+fn coverage_progress(path: &Path) -> Result<Vec<coverage_map::Progress>, PlotError> {
+    let text = fs::read_to_string(path).map_err(|e| PlotError::from_open(path, e))?;
+    let m: serde_json::Value = serde_json::from_str(&text).map_err(|_| PlotError::Malformed {
+        path: path.to_path_buf(),
+        what: "not the metrics.json of a swath run",
+    })?;
+    Ok(m["coverage"]["progress"]
+        .as_array()
+        .map(|a| a.as_slice())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|s| {
+            let (t, covered) = (s["t"].as_f64()?, s["covered_fraction"].as_f64()?);
+            let overlap = s["overlap_fraction"].as_f64()?;
+            let segment = s["segment"].as_str()?.to_owned();
+            [t, covered, overlap].iter().all(|v| v.is_finite()).then_some(coverage_map::Progress {
+                segment,
+                t,
+                covered,
+                overlap,
+            })
+        })
+        .collect())
 }
 
 /// One sentence of the coverage numbers of `metrics.json`, for the map's caption.
