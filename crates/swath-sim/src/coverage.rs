@@ -203,14 +203,17 @@ impl Coverage {
     fn cell_mut(&mut self, i: i64, j: i64) -> Option<&mut u8> {
         let key = (i.div_euclid(TILE), j.div_euclid(TILE));
         let index = (j.rem_euclid(TILE) * TILE + i.rem_euclid(TILE)) as usize;
-        if !self.tiles.contains_key(&key) {
-            if self.tiles.len() >= MAX_TILES {
+        let full = self.tiles.len() >= MAX_TILES;
+        match self.tiles.entry(key) {
+            std::collections::btree_map::Entry::Occupied(t) => Some(&mut t.into_mut()[index]),
+            std::collections::btree_map::Entry::Vacant(_) if full => {
                 self.truncated = true;
-                return None;
+                None
             }
-            self.tiles.insert(key, Box::new([0; TILE_CELLS]));
+            std::collections::btree_map::Entry::Vacant(v) => {
+                Some(&mut v.insert(Box::new([0; TILE_CELLS]))[index])
+            }
         }
-        self.tiles.get_mut(&key).map(|t| &mut t[index])
     }
 
     /// Robot `robot` (0-based) moved from `from` to `to` over one period ending at time `t_end`.
@@ -224,7 +227,8 @@ impl Coverage {
         };
         let [a, b] = ends(from);
         let [d, e] = ends(to);
-        let hull = convex_hull([a, b, e, d]);
+        let (hull, len) = convex_hull([a, b, e, d]);
+        let hull = &hull[..len];
         // A sweep wider than the whole raster cap (a runaway robot, a teleport) cannot be
         // stored: it is dropped and reported, never allocated.
         let (lo, hi) = hull.iter().fold(
@@ -244,7 +248,7 @@ impl Coverage {
         }
         let mut cells = std::mem::take(&mut self.current);
         cells.clear();
-        rasterise_convex(&hull, self.spec.cell, &mut cells);
+        rasterise_convex(hull, self.spec.cell, &mut cells);
         cells.sort_unstable();
         let Some(previous) = self.previous.get_mut(robot).map(std::mem::take) else {
             self.current = cells;
@@ -403,29 +407,26 @@ fn cell_span(x0: f64, x1: f64, c: f64) -> (i64, i64) {
     ((x0 / c - 0.5).ceil() as i64, (x1 / c - 0.5).ceil() as i64)
 }
 
-/// Convex hull of four points, counter-clockwise (Andrew's monotone chain); degenerate inputs
+/// Convex hull of four points, counter-clockwise (Andrew's monotone chain), in a fixed array
+/// with its length (no allocation: this runs for every robot every period); degenerate inputs
 /// give fewer points.
-fn convex_hull(mut p: [Vec2; 4]) -> Vec<Vec2> {
+fn convex_hull(mut p: [Vec2; 4]) -> ([Vec2; 8], usize) {
     p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    let mut hull: Vec<Vec2> = Vec::with_capacity(8);
+    let mut hull = [Vec2::ZERO; 8];
+    let mut len = 0;
     for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Vec2>> =
-            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
-        for &q in iter {
-            while hull.len() >= start + 2 {
-                let (a, b) = (hull[hull.len() - 2], hull[hull.len() - 1]);
-                if (b - a).cross(q - a) <= 0.0 {
-                    hull.pop();
-                } else {
-                    break;
-                }
+        let start = len;
+        for k in 0..4 {
+            let q = if pass == 0 { p[k] } else { p[3 - k] };
+            while len >= start + 2 && (hull[len - 1] - hull[len - 2]).cross(q - hull[len - 2]) <= 0.0 {
+                len -= 1;
             }
-            hull.push(q);
+            hull[len] = q;
+            len += 1;
         }
-        hull.pop();
+        len -= 1;
     }
-    hull
+    (hull, len)
 }
 
 /// Appends the cells whose centres lie in the convex polygon `hull` (half-open: `[x_l, x_r)` in
