@@ -12,6 +12,7 @@ use swath_sim::scenario::{self, ScenarioError};
 use swath_view::ViewError;
 
 mod bench_cmd;
+mod sweep_cmd;
 
 /// Multi-robot parallel formation keeping and terrain servoing with limited sensor information
 /// (after Gustavi, Hu and Karasalo, IFAC 2005).
@@ -105,6 +106,11 @@ enum Cmd {
     },
     /// Measure the workloads of issue 5 (robot-steps/s, runs/s) and write them to bench.json.
     Bench(bench_cmd::BenchArgs),
+    /// Run an experiment (a parameter sweep, Monte Carlo): one row per run in results.csv and
+    /// results.parquet; rerun to resume; --shard K/N for a cluster (docs/experiments.md).
+    Sweep(sweep_cmd::SweepArgs),
+    /// Join the folders of a sharded sweep into one, with the table of an unsharded sweep.
+    Merge(sweep_cmd::MergeArgs),
 }
 
 /// Exit code for bad input (a scenario or flag that does not validate), as clap uses.
@@ -125,6 +131,8 @@ fn main() -> ExitCode {
             eprintln!("error: {}", one_line(&err));
             let bad_input = err.chain().any(|e| {
                 e.downcast_ref::<ScenarioError>().is_some()
+                    || e.downcast_ref::<swath_sweep::SweepError>()
+                        .is_some_and(swath_sweep::SweepError::is_bad_input)
                     || e.downcast_ref::<ViewError>().is_some_and(ViewError::is_bad_input)
                     || matches!(e.downcast_ref::<RunError>(), Some(RunError::NotARunFolder(_)))
                     || matches!(
@@ -237,6 +245,8 @@ fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             )?;
         }
         Cmd::Bench(args) => bench_cmd::run(args, out)?,
+        Cmd::Sweep(args) => sweep_cmd::sweep(args, out)?,
+        Cmd::Merge(args) => sweep_cmd::merge(args, out)?,
     }
     out.flush()?;
     Ok(())
