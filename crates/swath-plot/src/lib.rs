@@ -41,6 +41,7 @@ pub mod peaks;
 mod raster;
 pub mod report;
 pub mod reproduce;
+pub mod study;
 
 use std::fs;
 use std::path::{Path, PathBuf};

@@ -12,6 +12,7 @@ use swath_sim::scenario::{self, ScenarioError};
 use swath_view::ViewError;
 
 mod bench_cmd;
+mod study_cmd;
 mod sweep_cmd;
 
 /// Multi-robot parallel formation keeping and terrain servoing with limited sensor information
@@ -111,6 +112,9 @@ enum Cmd {
     Sweep(sweep_cmd::SweepArgs),
     /// Join the folders of a sharded sweep into one, with the table of an unsharded sweep.
     Merge(sweep_cmd::MergeArgs),
+    /// Run a built-in study (experiments/*.toml: gains, noise, initial-offset, excitation) and
+    /// draw its figure as SVG and PNG.
+    Study(study_cmd::StudyArgs),
 }
 
 /// Exit code for bad input (a scenario or flag that does not validate), as clap uses.
@@ -247,6 +251,7 @@ fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Cmd::Bench(args) => bench_cmd::run(args, out)?,
         Cmd::Sweep(args) => sweep_cmd::sweep(args, out)?,
         Cmd::Merge(args) => sweep_cmd::merge(args, out)?,
+        Cmd::Study(args) => study_cmd::study(args, out)?,
     }
     out.flush()?;
     Ok(())

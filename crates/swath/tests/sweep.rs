@@ -300,3 +300,21 @@ fn bad_experiment_files_name_the_key_and_write_nothing() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("holds another experiment"));
     assert_eq!(csv(&out.join("results.csv")).1.len(), 1);
 }
+
+/// The smallest built-in study runs and draws its figure (the others take longer than a test
+/// should; swath-sweep's tests check that their files validate).
+#[test]
+fn the_excitation_study_runs_and_draws_its_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("excitation");
+    let stdout = ok(&["study", "excitation", "--out", out.to_str().unwrap()]);
+    assert!(stdout.contains("excitation: 9 runs"), "{stdout}");
+    let png = fs::read(out.join("excitation.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(fs::read_to_string(out.join("excitation.svg")).unwrap().contains("leader speed"));
+    // The slow root ≈ −b v²/c: at the lowest speed Δd has not settled, at v = 1 it has.
+    let (header, rows) = csv(&out.join("results.csv"));
+    let k = header.iter().position(|h| h == "followers[0].settle_time").unwrap();
+    assert_eq!(rows[0][k], "", "v = 0.01 never settles");
+    assert_ne!(rows[8][k], "", "v = 1 settles");
+}
