@@ -16,7 +16,7 @@ pub const STUDIES: [(&str, &str, &str); 4] = [
     (
         "gains",
         include_str!("../../../experiments/gains.toml"),
-        "settling time and peak distance error over a grid of the gains (a, b, c)",
+        "settling time and peak relative heading over a grid of the gains (a, b, c)",
     ),
     (
         "noise",
@@ -171,7 +171,7 @@ fn range_of(panels: &[&[Vec<Option<f64>>]]) -> Option<(f64, f64)> {
 fn gains(t: &Columns) -> StudyFigure {
     let (a, b, c) = (t.num("formation.gains.a"), t.num("formation.gains.b"), t.num("formation.gains.c"));
     let settle = t.num("followers[0].settle_time");
-    let peak = t.num("followers[0].d_err.max");
+    let peak = t.num("followers[0].gamma.max");
     let (bs, cs) = (distinct(&b), distinct(&c));
     let mut settle_grids = Vec::new();
     let mut peak_grids = Vec::new();
@@ -216,14 +216,17 @@ fn gains(t: &Columns) -> StudyFigure {
         .map(|(av, g)| heat(format!("settling time (s), a = {av}"), g, settle_range))
         .collect();
     panels.extend(
-        a_values.iter().zip(peak_grids).map(|(av, g)| heat(format!("peak |Δd|, a = {av}"), g, peak_range)),
+        a_values
+            .iter()
+            .zip(peak_grids)
+            .map(|(av, g)| heat(format!("peak |γ| (rad), a = {av}"), g, peak_range)),
     );
     StudyFigure {
         title: "Study gains: the follower law over its gains (a, b, c)".into(),
         caption: format!(
             "straight-wall, one follower started off by (0.3, −0.2, 0.1), 20 s, ideal sensing; {} runs. \
              Top: time from which |Δd|, |Δβ|, |γ| stay below 1e-3 (grey: not by the end). Bottom: peak \
-             distance error over the run. Linearised rates: (s + a)(s² + c s + b v₁²), v₁ = 1.",
+             relative heading |γ| over the run (0.1 at the start; more is overshoot). Linearised rates: (s + a)(s² + c s + b v₁²), v₁ = 1.",
             t.rows.len()
         ),
         columns: a_values.len().max(1),
@@ -259,8 +262,8 @@ fn noise(t: &Columns) -> StudyFigure {
     StudyFigure {
         title: "Study noise: formation errors against sensor noise and message latency".into(),
         caption: format!(
-            "straight-wall, one follower starting at equilibrium, robotarium sensing preset, 30 s; RMS \
-             errors from t = 10 s, mean over 4 seeds; {} runs.",
+            "paper-convex (the ellipse: the leader turns, so a late message is a wrong one), robotarium \
+             sensing preset, 40 s; first follower's RMS errors from t = 20 s, mean over 4 seeds; {} runs.",
             t.rows.len()
         ),
         columns: 2,
@@ -315,7 +318,7 @@ fn initial_offset(t: &Columns) -> StudyFigure {
             Panel::Heat(HeatPanel {
                 title: "fraction converged".into(),
                 x_label: "dx (forward)".into(),
-                y_label: "dy (left, toward the wall)".into(),
+                y_label: "dy (left: toward the leader and the wall)".into(),
                 xs,
                 ys,
                 values,
