@@ -1,8 +1,8 @@
 //! swath-sweep: experiments at scale. One TOML file describes an experiment — a base scenario,
 //! fixed overrides, grid axes, random axes and seeds per point ([`Experiment`]) — and
-//! [`sweep`] runs it on all cores into a folder of one record per run, resumable after a kill,
+//! [`sweep()`] runs it on all cores into a folder of one record per run, resumable after a kill,
 //! optionally one [`Shard`] of it, then writes the table of results ([`table`]) as CSV and
-//! Parquet. [`merge`] joins the folders of shards into the table an unsharded sweep writes,
+//! Parquet. [`merge()`] joins the folders of shards into the table an unsharded sweep writes,
 //! byte for byte.
 //!
 //! The file format is in `docs/experiments.md`; the folder layout in [`sweep`](mod@sweep).
