@@ -52,15 +52,21 @@ pub enum FitError {
 /// Refuses (rather than returning a wild curve) when fewer than three distinct x are present:
 /// the elimination then meets a pivot below `1e-9` of the data's own scale.
 pub fn fit_quadratic(points: &[Vec2]) -> Result<Quadratic, FitError> {
-    let n = points.len();
+    fit_quadratic_iter(points.iter().copied())
+}
+
+/// [`fit_quadratic`] over the points an iterator yields (it is walked several times), so that a
+/// subset can be fitted without collecting it.
+fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quadratic, FitError> {
+    let n = points.clone().count();
     if n < 3 {
         return Err(FitError::TooFewDistinctX);
     }
-    if points.iter().any(|p| !p.is_finite()) {
+    if points.clone().any(|p| !p.is_finite()) {
         return Err(FitError::NonFinite);
     }
-    let mean = points.iter().map(|p| p.x).sum::<f64>() / n as f64;
-    let scale = points.iter().map(|p| libm::fabs(p.x - mean)).fold(0.0, f64::max);
+    let mean = points.clone().map(|p| p.x).sum::<f64>() / n as f64;
+    let scale = points.clone().map(|p| libm::fabs(p.x - mean)).fold(0.0, f64::max);
     if scale <= 0.0 {
         return Err(FitError::TooFewDistinctX);
     }
@@ -101,22 +107,35 @@ pub fn fit_quadratic(points: &[Vec2]) -> Result<Quadratic, FitError> {
 /// plain least-squares quadratic far from the wall; one trimming pass removes them. With
 /// `gate = 0` nothing is trimmed; a `gate` of a fraction of `d_w` leaves clean data untouched
 /// (its residuals are the quadratic's own misfit, far below the gate).
-pub fn fit_quadratic_trimmed(points: &[Vec2], gate: f64) -> Result<Quadratic, FitError> {
+///
+/// `scratch` holds the residuals for the median; it is only filled when some residual exceeds
+/// `gate` (the threshold is at least `gate`, so otherwise every point is an inlier and the first
+/// fit is the answer), and it keeps its capacity between calls, so that a caller that passes the
+/// same buffer each period allocates nothing in steady state.
+pub fn fit_quadratic_trimmed(
+    points: &[Vec2],
+    gate: f64,
+    scratch: &mut Vec<f64>,
+) -> Result<Quadratic, FitError> {
     let first = fit_quadratic(points)?;
     if gate.is_nan() || gate <= 0.0 {
         return Ok(first);
     }
-    let mut residuals: Vec<f64> = points.iter().map(|p| libm::fabs(p.y - first.value(p.x))).collect();
-    let mid = residuals.len() / 2;
-    let (_, median, _) = residuals.select_nth_unstable_by(mid, f64::total_cmp);
+    let residual = |p: &Vec2| libm::fabs(p.y - first.value(p.x));
+    if points.iter().all(|p| residual(p) <= gate) {
+        return Ok(first);
+    }
+    scratch.clear();
+    scratch.extend(points.iter().map(residual));
+    let mid = scratch.len() / 2;
+    let (_, median, _) = scratch.select_nth_unstable_by(mid, f64::total_cmp);
     let threshold = (3.0 * 1.4826 * *median).max(gate);
-    let inliers: Vec<Vec2> =
-        points.iter().copied().filter(|p| libm::fabs(p.y - first.value(p.x)) <= threshold).collect();
-    if inliers.len() == points.len() {
+    let inliers = points.iter().copied().filter(|p| residual(p) <= threshold);
+    if inliers.clone().count() == points.len() {
         return Ok(first);
     }
     // Too few inliers left to fit: keep the first fit rather than none.
-    fit_quadratic(&inliers).or(Ok(first))
+    fit_quadratic_iter(inliers).or(Ok(first))
 }
 
 /// Gaussian elimination with partial pivoting on an augmented 3×4 matrix; `None` when a pivot
@@ -267,7 +286,7 @@ mod tests {
             pts[k].y = y;
         }
         let plain = fit_quadratic(&pts).unwrap();
-        let robust = fit_quadratic_trimmed(&pts, 0.5).unwrap();
+        let robust = fit_quadratic_trimmed(&pts, 0.5, &mut Vec::new()).unwrap();
         // Plain least squares is pulled off by tenths; the trimmed fit is exact again.
         assert!((plain.value(0.0) - q.value(0.0)).abs() > 0.05);
         for x in [-5.0, 0.0, 4.9] {
@@ -275,7 +294,7 @@ mod tests {
         }
         // Clean data: the same fit as plain least squares, bit for bit.
         let clean: Vec<Vec2> = (0..50).map(|i| i as f64 * 0.1).map(|x| Vec2::new(x, q.value(x))).collect();
-        assert_eq!(fit_quadratic_trimmed(&clean, 0.5), fit_quadratic(&clean));
+        assert_eq!(fit_quadratic_trimmed(&clean, 0.5, &mut Vec::new()), fit_quadratic(&clean));
     }
 
     proptest! {

@@ -152,7 +152,24 @@ impl Pose {
 ///
 /// Non-finite input is returned unchanged, so that a NaN stays visible to the caller's
 /// finiteness checks instead of being turned into a plausible angle.
+///
+/// Angles in the loop are almost always within one turn of the range (a sum or difference of
+/// two wrapped angles), so those are handled by one comparison and at most one exact
+/// subtraction: for `π < |angle| ≤ 3π`, `angle ∓ 2π` is exact (Sterbenz: the operands are
+/// within a factor 2 of each other) and is what `remainder` returns there, so the result is the
+/// same bit for bit as the general path below.
 pub fn wrap_angle(angle: f64) -> f64 {
+    if angle > -PI && angle <= PI {
+        return angle;
+    }
+    if angle > PI && angle - TAU <= PI {
+        return angle - TAU;
+    }
+    if angle <= -PI && angle + TAU > -PI {
+        // `remainder` gives a zero the sign of its argument: −2π wraps to −0.
+        let a = angle + TAU;
+        return if a == 0.0 { -0.0 } else { a };
+    }
     if !angle.is_finite() {
         return angle;
     }
@@ -196,6 +213,23 @@ mod tests {
         assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(0.5 + 4.0 * TAU) - 0.5).abs() < 1e-12);
         assert!(wrap_angle(f64::NAN).is_nan());
+    }
+
+    /// The fast paths give the bits of the general one (`remainder`), across and at their edges.
+    #[test]
+    fn wrap_angle_fast_paths_match_remainder() {
+        let general = |a: f64| {
+            let r = libm::remainder(a, TAU);
+            if r <= -PI { r + TAU } else { r }
+        };
+        let edges = [PI, -PI, 3.0 * PI, -3.0 * PI, TAU, -TAU, 0.0, -0.0, 1e300, -1e300];
+        let near_edges = edges
+            .into_iter()
+            .flat_map(|e| [e, libm::nextafter(e, f64::INFINITY), libm::nextafter(e, f64::NEG_INFINITY)]);
+        let sweep = (0..20_001).map(|k| -4.0 * PI + 8.0 * PI * f64::from(k) / 20_000.0);
+        for a in near_edges.chain(sweep) {
+            assert_eq!(wrap_angle(a).to_bits(), general(a).to_bits(), "angle {a:e}");
+        }
     }
 
     #[test]

@@ -23,6 +23,7 @@
 //! until the front is clear, then resumes. No input produces a non-finite command.
 
 use alloc::collections::VecDeque;
+use alloc::vec::Vec;
 
 use core::f64::consts::{FRAC_PI_2, TAU};
 
@@ -178,6 +179,8 @@ const CORNER_CLEAR: f64 = 2.0;
 pub struct WallServo {
     params: ServoParams,
     points: PointBuffer,
+    /// Scratch for the trimmed fit's residuals (kept to avoid allocating each refit).
+    residuals: Vec<f64>,
     /// Origin of the semi-local frame in odometry coordinates.
     frame_origin: Pose,
     fit: Option<Quadratic>,
@@ -201,6 +204,7 @@ impl WallServo {
         WallServo {
             params,
             points: PointBuffer::new(params.fit_points),
+            residuals: Vec::new(),
             frame_origin: initial_odometry,
             fit: None,
             s: 0.0,
@@ -367,7 +371,8 @@ impl WallServo {
         if self.fit.is_none() && self.points.len() < self.params.fit_points.div_ceil(2) {
             return false;
         }
-        let Ok(fit) = fit_quadratic_trimmed(self.points.points(), self.params.fit_gate) else {
+        let Ok(fit) = fit_quadratic_trimmed(self.points.points(), self.params.fit_gate, &mut self.residuals)
+        else {
             return false;
         };
         let path =
