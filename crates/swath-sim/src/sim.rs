@@ -18,8 +18,8 @@ use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::rng::{Device, Rng, stream};
 use crate::scenario::{FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
-    Link, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget, alpha_from_bearing,
-    true_alpha, true_relative,
+    Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
+    alpha_from_bearing,
 };
 use crate::wall::Wall;
 
@@ -155,6 +155,8 @@ pub struct Simulation {
     leader: LeaderController,
     laws: Vec<FollowerLaw>,
     links: Vec<FollowerLink>,
+    /// Each link's true geometry this period (shared by its two sensors and the ground truth).
+    link_truth: Vec<LinkTruth>,
     /// Every robot's range ring: the leader's always (its wall sensors), the others' in ring mode.
     rings: Vec<Option<RangeRing>>,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies.
@@ -257,6 +259,7 @@ impl Simulation {
             leader,
             laws: vec![law; f.followers],
             links,
+            link_truth: Vec::with_capacity(f.followers),
             rings,
             bodies: Vec::with_capacity(f.followers + 1),
             drive,
@@ -373,8 +376,11 @@ impl Simulation {
         }
 
         // Followers, in chain order.
+        self.link_truth.clear();
         for k in 0..self.laws.len() {
             let (pred, me) = (self.rows[k], self.rows[k + 1]);
+            let truth = LinkTruth::new(pred.pose, me.pose);
+            self.link_truth.push(truth);
             let sigma = self.laws[k].side.sign();
             let (pred_radius, my_radius) = (self.radii[k], self.radii[k + 1]);
             let (link_silent, blind, stopped) = (
@@ -391,8 +397,9 @@ impl Simulation {
                 expected_bearing: -sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_follower;
-            if let Some(seen) =
-                dev.measure(t, pred.pose, &target, self.rings[k].as_ref(), rng).filter(|_| !link_silent)
+            if let Some(seen) = dev
+                .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
+                .filter(|_| !link_silent)
             {
                 let message = PredecessorMessage {
                     v: pred.command.v,
@@ -411,8 +418,9 @@ impl Simulation {
                 expected_bearing: sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_predecessor;
-            let measurement =
-                dev.measure(t, me.pose, &target, self.rings[k + 1].as_ref(), rng).filter(|_| !blind);
+            let measurement = dev
+                .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
+                .filter(|_| !blind);
             // Fallback without a measurement or a message: stop (bounded, and never runs away).
             let command = match (measurement, message) {
                 (Some(m), Some(msg)) => self.laws[k].command(m, msg),
@@ -568,11 +576,8 @@ impl Simulation {
         if let Some(e) = wall_err {
             self.metrics.add_wall_error(t, e);
         }
-        for k in 0..self.laws.len() {
-            let (pred, me) = (self.rows[k].pose, self.rows[k + 1].pose);
-            let m = true_relative(me, pred.position());
-            let law = &self.laws[k];
-            let e = FormationErrors::new(law.spacing, law.side, m, true_alpha(pred, me));
+        for (k, (law, truth)) in self.laws.iter().zip(&self.link_truth).enumerate() {
+            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
             self.errors[k + 1] = ErrorRow {
                 d_err: Some(e.d_err),
                 beta_err: Some(e.beta_err),

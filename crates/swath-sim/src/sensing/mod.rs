@@ -131,6 +131,40 @@ pub fn true_alpha(predecessor: Pose, follower: Pose) -> f64 {
     wrap_angle(predecessor.phi - theta - PI)
 }
 
+/// The true geometry of one link `R_{i−1}`–`R_i` this period: what each robot's relative
+/// sensor reads without noise, and the `α_i` of the error files. The loop computes it once per
+/// link and period and shares it between the two sensors and the ground truth (two `atan2` and
+/// one `hypot` instead of four and three); each part equals, bit for bit, what
+/// [`true_relative`] and [`true_alpha`] give.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkTruth {
+    /// `(d_i, β_i)`: the predecessor seen from the follower.
+    pub to_predecessor: RelativeMeasurement,
+    /// The follower seen from the predecessor (its bearing is `−α_i`).
+    pub to_follower: RelativeMeasurement,
+    /// `α_i`, radians.
+    pub alpha: f64,
+}
+
+impl LinkTruth {
+    /// The link from `predecessor` to `follower` (world poses).
+    pub fn new(predecessor: Pose, follower: Pose) -> LinkTruth {
+        let delta = predecessor.position() - follower.position();
+        let range = delta.norm();
+        let theta = delta.angle();
+        LinkTruth {
+            to_predecessor: RelativeMeasurement { range, bearing: wrap_angle(theta - follower.phi) },
+            // −delta is follower − predecessor exactly (IEEE subtraction is antisymmetric), and
+            // hypot ignores signs, so the range is the same one.
+            to_follower: RelativeMeasurement {
+                range,
+                bearing: wrap_angle((-delta).angle() - predecessor.phi),
+            },
+            alpha: wrap_angle(predecessor.phi - theta - PI),
+        }
+    }
+}
+
 /// The link from a robot to its follower (ideal: delivered in the same control period).
 #[derive(Debug, Clone, Default)]
 pub struct MessageLink {
@@ -159,5 +193,19 @@ mod tests {
         let me = Pose::new(-0.7, -2.0, 1.1);
         let seen = RelativeSensor.measure(pred, me).unwrap();
         assert!(wrap_angle(alpha_from_bearing(seen.bearing) - true_alpha(pred, me)).abs() < 1e-12);
+    }
+
+    /// The shared link geometry is the per-sensor truth bit for bit, in every quadrant.
+    #[test]
+    fn link_truth_equals_true_relative_and_true_alpha() {
+        for k in 0..200 {
+            let a = f64::from(k) * 0.377;
+            let pred = Pose::new(3.0 * libm::cos(a), -2.0 + libm::sin(2.0 * a), wrap_angle(5.0 * a));
+            let me = Pose::new(-1.0 + 0.1 * f64::from(k), 0.5 * libm::cos(a), wrap_angle(-3.0 * a));
+            let link = LinkTruth::new(pred, me);
+            assert_eq!(link.to_predecessor, true_relative(me, pred.position()));
+            assert_eq!(link.to_follower, true_relative(pred, me.position()));
+            assert_eq!(link.alpha.to_bits(), true_alpha(pred, me).to_bits());
+        }
     }
 }

@@ -108,8 +108,12 @@ impl RangeBearing {
     /// `N(0, range_noise²)` (clamped at 0) and `N(0, bearing_noise²)` (wrapped). Draws only
     /// for non-zero noise: a range draw, then a bearing draw.
     pub fn measure(&self, observer: Pose, target: Vec2, rng: &mut Rng) -> Option<RelativeMeasurement> {
+        self.measure_truth(true_relative(observer, target), rng)
+    }
+
+    /// [`measure`](Self::measure) from the target's true `(d, β)`, already computed.
+    pub fn measure_truth(&self, truth: RelativeMeasurement, rng: &mut Rng) -> Option<RelativeMeasurement> {
         let p = &self.params;
-        let truth = true_relative(observer, target);
         // NaN passes, as in the ideal sensor, for the loop's finiteness checks to report it.
         if truth.range > p.max_range || truth.bearing.abs() > 0.5 * p.fov {
             return None;
@@ -225,9 +229,33 @@ impl RelativeDevice {
         ring: Option<&RangeRing>,
         rng: &mut Rng,
     ) -> Option<RelativeMeasurement> {
+        self.sample(t, || true_relative(observer, target.position), target, ring, rng)
+    }
+
+    /// [`measure`](Self::measure) given the target's true `(d, β)` from the observer (the loop
+    /// shares one [`LinkTruth`](super::LinkTruth) per link); `target.position` is not used.
+    pub fn measure_truth(
+        &mut self,
+        t: f64,
+        truth: RelativeMeasurement,
+        target: &RelativeTarget,
+        ring: Option<&RangeRing>,
+        rng: &mut Rng,
+    ) -> Option<RelativeMeasurement> {
+        self.sample(t, || truth, target, ring, rng)
+    }
+
+    fn sample(
+        &mut self,
+        t: f64,
+        truth: impl FnOnce() -> RelativeMeasurement,
+        target: &RelativeTarget,
+        ring: Option<&RangeRing>,
+        rng: &mut Rng,
+    ) -> Option<RelativeMeasurement> {
         let (mode, sensor) = (self.params.mode, &self.sensor);
         self.hold.sample(t, || match mode {
-            RelativeMode::RangeBearing => sensor.measure(observer, target.position, rng),
+            RelativeMode::RangeBearing => sensor.measure_truth(truth(), rng),
             RelativeMode::Ring => ring?.estimate_relative(target.expected_bearing, target.radius),
         })
     }
