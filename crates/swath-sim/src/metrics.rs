@@ -186,6 +186,11 @@ impl MetricsAccumulator {
         self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
     }
 
+    /// The smallest robot-to-wall distance added so far.
+    pub fn min_wall_distance(&self) -> Option<f64> {
+        self.min_wall_distance
+    }
+
     /// A robot-to-wall distance seen this period.
     pub fn add_wall_distance(&mut self, d: f64) {
         self.min_wall_distance = Some(self.min_wall_distance.map_or(d, |m| m.min(d)));

@@ -171,12 +171,19 @@ pub struct Simulation {
     radii: Vec<f64>,
     /// Whether each robot was against the wall last period (collisions count as they begin).
     touching_wall: Vec<bool>,
-    /// Each robot's distance to the wall this period (empty without a wall), length unit.
-    wall_distances: Vec<f64>,
+    /// Each robot's distance to the wall this period, or a bound on it (empty without a wall).
+    wall_distances: Vec<WallClearance>,
+    /// Each robot's last exactly computed wall distance and where it was, length unit.
+    wall_anchors: Vec<Option<(Vec2, f64)>>,
     /// Per robot, whether its wheels saturated (last period, this period): onsets are events.
     saturated: Vec<(bool, bool)>,
     /// Pairs of robots in contact last period, sorted.
     robot_contacts: Vec<(usize, usize)>,
+    /// Robot indices sorted by x for the pairwise sweeps, kept from period to period: robots
+    /// move little in a period, so sorting it again is nearly linear.
+    sweep_order: Vec<usize>,
+    /// Scratch for the contacts found this period.
+    sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
     faults_announced: usize,
     /// Scratch for [`LeaderDebug`]: sensor returns and path points, world frame.
@@ -272,8 +279,11 @@ impl Simulation {
                 .collect(),
             touching_wall: vec![false; f.followers + 1],
             wall_distances: Vec::with_capacity(f.followers + 1),
+            wall_anchors: vec![None; f.followers + 1],
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
+            sweep_order: (0..=f.followers).collect(),
+            sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
             debug_path: Vec::new(),
@@ -492,28 +502,29 @@ impl Simulation {
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
-        let mut order: Vec<usize> = (0..self.rows.len()).collect();
-        order.sort_by(|&a, &b| self.rows[a].pose.x.total_cmp(&self.rows[b].pose.x));
-        let mut now = Vec::new();
+        let order = sort_by_x(&mut self.sweep_order, &self.rows);
+        let now = &mut self.sweep_contacts;
+        now.clear();
         for (k, &i) in order.iter().enumerate() {
             for &j in &order[k + 1..] {
                 let (p, q) = (self.rows[i].pose.position(), self.rows[j].pose.position());
                 if q.x - p.x > max_reach {
                     break;
                 }
-                if (p - q).norm() < self.radii[i] + self.radii[j] {
+                let reach = self.radii[i] + self.radii[j];
+                if !clearly_farther(p - q, reach) && (p - q).norm() < reach {
                     now.push((i.min(j), i.max(j)));
                 }
             }
         }
         now.sort_unstable();
-        for &(i, j) in &now {
+        for &(i, j) in now.iter() {
             if self.robot_contacts.binary_search(&(i, j)).is_err() {
                 self.metrics.robot_collisions += 1;
                 observer.on_event(t, i + 1, &format!("robot_collision:{}", j + 1))?;
             }
         }
-        self.robot_contacts = now;
+        core::mem::swap(&mut self.robot_contacts, &mut self.sweep_contacts);
         Ok(())
     }
 
@@ -562,14 +573,11 @@ impl Simulation {
 
     /// Ground-truth errors of this period (before the move), into `self.errors` and the metrics.
     fn ground_truth(&mut self, t: f64) {
-        // Each robot's distance to the wall, once per period: the metrics and the collision
-        // check of the move both use it (closest points on an ellipse are the loop's dearest query).
-        self.wall_distances.clear();
-        if let Some(wall) = &self.wall {
-            self.wall_distances.extend(self.rows.iter().map(|r| wall.distance(r.pose.position())));
-        }
+        self.wall_clearances();
         let wall_err = match (&self.leader, self.wall_distances.first()) {
-            (LeaderController::Servo { servo, .. }, Some(d)) => Some(d - servo.params().wall_distance),
+            (LeaderController::Servo { servo, .. }, Some(d)) => {
+                Some(d.distance - servo.params().wall_distance)
+            }
             _ => None,
         };
         self.errors[0] = ErrorRow { wall_err, ..ErrorRow::default() };
@@ -586,11 +594,42 @@ impl Simulation {
             };
             self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
-        for &d in &self.wall_distances {
-            self.metrics.add_wall_distance(d);
-        }
-        if let Some(d) = min_pairwise_distance(&self.rows) {
+        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep_order) {
             self.metrics.add_robot_distance(d);
+        }
+    }
+
+    /// Each robot's distance to the wall this period into `wall_distances` and the metrics'
+    /// minimum: the collision check of the move uses it too.
+    ///
+    /// Closest points on an ellipse are the loop's dearest query, and only two things need the
+    /// exact value: the servoing leader's wall error, and a distance that could lower the
+    /// minimum so far. The distance to a set is 1-Lipschitz, so from a robot's last exact
+    /// distance `d₀` at `p₀` it is at least `d₀ − |p − p₀|` now; where that bound is no lower
+    /// than the minimum so far, the exact value could not change the metrics, and the bound is
+    /// kept instead (the collision check computes the exact value when the bound is too low for
+    /// it). The metrics are the same bit for bit as with every distance exact; `WALL_BOUND_SLACK`
+    /// covers the rounding of the computed distances.
+    fn wall_clearances(&mut self) {
+        self.wall_distances.clear();
+        let Some(wall) = &self.wall else { return };
+        let servo_leader = matches!(self.leader, LeaderController::Servo { .. });
+        for (i, row) in self.rows.iter().enumerate() {
+            let p = row.pose.position();
+            let bound = self.wall_anchors[i].map(|(at, d)| d - (p - at).norm() - WALL_BOUND_SLACK);
+            let floor = self.metrics.min_wall_distance();
+            let bound_suffices =
+                !(i == 0 && servo_leader) && bound.zip(floor).is_some_and(|(bound, floor)| bound >= floor);
+            let clearance = match bound {
+                Some(bound) if bound_suffices => WallClearance { distance: bound, exact: false },
+                _ => {
+                    let d = wall.distance(p);
+                    self.wall_anchors[i] = Some((p, d));
+                    self.metrics.add_wall_distance(d);
+                    WallClearance { distance: d, exact: true }
+                }
+            };
+            self.wall_distances.push(clearance);
         }
     }
 
@@ -608,19 +647,38 @@ impl Simulation {
     }
 }
 
-/// True when moving a body of `radius` from `from` (at `from_distance` from the wall) to `to`
-/// would cross the wall or bring it closer to the wall than its radius (a body already that
-/// close may still move away).
-fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, from_distance: f64) -> bool {
+/// Slack on the Lipschitz bound of [`Simulation::wall_clearances`], length unit: far above the
+/// rounding of a computed wall distance, far below any distance the metrics report.
+const WALL_BOUND_SLACK: f64 = 1e-9;
+
+/// A robot's distance to the wall this period: exact, or a lower bound on it.
+#[derive(Debug, Clone, Copy)]
+struct WallClearance {
+    /// Length unit.
+    distance: f64,
+    /// Whether `distance` is the exact one (else it is a lower bound).
+    exact: bool,
+}
+
+/// True when moving a body of `radius` from `from` (at `from` from the wall) to `to` would
+/// cross the wall or bring it closer to the wall than its radius (a body already that close may
+/// still move away).
+fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
     let step = to.position() - from.position();
     let length = step.norm();
     if length == 0.0 {
         return false;
     }
+    // The step cannot come closer than (distance − length) to the wall (triangle inequality),
+    // so when that is positive and at least the radius it neither crosses nor touches it.
+    let reach = clearance.distance - length;
+    if reach >= radius && reach > 0.0 {
+        return false;
+    }
     if wall.cast_ray(from.position(), step.angle(), length).is_some() {
         return true;
     }
-    // The step cannot end closer than from_distance − length (triangle inequality).
+    let from_distance = if clearance.exact { clearance.distance } else { wall.distance(from.position()) };
     if from_distance - length >= radius {
         return false;
     }
@@ -628,23 +686,44 @@ fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, from_distance: f64) ->
     d < radius && d < from_distance
 }
 
+/// `order` (robot indices) sorted by the robots' x; whatever order ties end in, the sweeps'
+/// results are the same.
+fn sort_by_x<'a>(order: &'a mut Vec<usize>, rows: &[RobotRow]) -> &'a [usize] {
+    if order.len() != rows.len() {
+        order.clear();
+        order.extend(0..rows.len());
+    }
+    order.sort_by(|&a, &b| rows[a].pose.x.total_cmp(&rows[b].pose.x));
+    order
+}
+
 /// Smallest distance between two robots' centres: sweep in x, pruning pairs farther apart in x
-/// than the best so far (exact; O(n log n) for spread-out formations).
-fn min_pairwise_distance(rows: &[RobotRow]) -> Option<f64> {
+/// than the best so far (exact; O(n log n) for spread-out formations). `order` is the sweep's
+/// (see [`sort_by_x`]).
+fn min_pairwise_distance(rows: &[RobotRow], order: &mut Vec<usize>) -> Option<f64> {
     if rows.len() < 2 {
         return None;
     }
-    let mut xs: Vec<(f64, f64)> = rows.iter().map(|r| (r.pose.x, r.pose.y)).collect();
-    xs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let order = sort_by_x(order, rows);
     let mut best = f64::INFINITY;
-    for i in 0..xs.len() {
-        for j in i + 1..xs.len() {
-            let dx = xs[j].0 - xs[i].0;
-            if dx >= best {
+    for (k, &i) in order.iter().enumerate() {
+        for &j in &order[k + 1..] {
+            let delta = rows[j].pose.position() - rows[i].pose.position();
+            if delta.x >= best {
                 break;
             }
-            best = best.min(dx.hypot(xs[j].1 - xs[i].1));
+            if !clearly_farther(delta, best) {
+                best = best.min(delta.x.hypot(delta.y));
+            }
         }
     }
     Some(best)
+}
+
+/// True when `|delta| > distance` for certain, judged on the squared length without a square
+/// root: a cheap filter in front of an exact `hypot`, which decides every case it lets through.
+/// The squared length is within a few ulps of `|delta|²`, far inside the factor `1 + 1e-12`,
+/// so the filter never rejects a pair that `hypot` would count, and results are unchanged.
+fn clearly_farther(delta: Vec2, distance: f64) -> bool {
+    delta.dot(delta) > distance * distance * (1.0 + 1e-12)
 }
