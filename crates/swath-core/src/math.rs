@@ -26,7 +26,9 @@ impl Vec2 {
 
     /// The unit vector at `angle` radians from +x.
     pub fn from_angle(angle: f64) -> Self {
-        Vec2::new(libm::cos(angle), libm::sin(angle))
+        // One argument reduction for both; the same bits as `cos` and `sin` apart.
+        let (s, c) = libm::sincos(angle);
+        Vec2::new(c, s)
     }
 
     /// Euclidean length.
@@ -51,7 +53,7 @@ impl Vec2 {
 
     /// The vector rotated by `angle` radians counter-clockwise.
     pub fn rotated(self, angle: f64) -> Self {
-        let (s, c) = (libm::sin(angle), libm::cos(angle));
+        let (s, c) = libm::sincos(angle);
         Vec2::new(c * self.x - s * self.y, s * self.x + c * self.y)
     }
 
@@ -194,12 +196,8 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         libm::sin(h) / h
     };
     let chord = v * dt * sinc;
-    let dir = pose.phi + h;
-    Pose::new(
-        pose.x + chord * libm::cos(dir),
-        pose.y + chord * libm::sin(dir),
-        wrap_angle(pose.phi + omega * dt),
-    )
+    let dir = Vec2::from_angle(pose.phi + h);
+    Pose::new(pose.x + chord * dir.x, pose.y + chord * dir.y, wrap_angle(pose.phi + omega * dt))
 }
 
 #[cfg(test)]
@@ -229,6 +227,21 @@ mod tests {
         let sweep = (0..20_001).map(|k| -4.0 * PI + 8.0 * PI * f64::from(k) / 20_000.0);
         for a in near_edges.chain(sweep) {
             assert_eq!(wrap_angle(a).to_bits(), general(a).to_bits(), "angle {a:e}");
+        }
+    }
+
+    /// `sincos` (in `from_angle`) gives the bits of `sin` and `cos`, from tiny to large angles.
+    #[test]
+    fn from_angle_matches_sin_and_cos() {
+        let tiny = (0..200).map(|k| libm::ldexp(1.0 + f64::from(k) / 200.0, -30 + k / 10));
+        let sweep = (0..20_001).map(|k| -40.0 + 80.0 * f64::from(k) / 20_000.0);
+        for a in tiny.clone().chain(tiny.map(|a| -a)).chain(sweep).chain([0.0, -0.0, 1e10, -3e7]) {
+            let u = Vec2::from_angle(a);
+            assert_eq!(
+                (u.x.to_bits(), u.y.to_bits()),
+                (libm::cos(a).to_bits(), libm::sin(a).to_bits()),
+                "{a:e}"
+            );
         }
     }
 
