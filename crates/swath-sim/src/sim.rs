@@ -502,13 +502,13 @@ impl Simulation {
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
-        let order = sort_by_x(&mut self.sweep_order, &self.rows);
+        let (order, axis) = sort_along_wider_axis(&mut self.sweep_order, &self.rows);
         let now = &mut self.sweep_contacts;
         now.clear();
         for (k, &i) in order.iter().enumerate() {
             for &j in &order[k + 1..] {
                 let (p, q) = (self.rows[i].pose.position(), self.rows[j].pose.position());
-                if q.x - p.x > max_reach {
+                if axis.of(q) - axis.of(p) > max_reach {
                     break;
                 }
                 let reach = self.radii[i] + self.radii[j];
@@ -686,30 +686,56 @@ fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearan
     d < radius && d < from_distance
 }
 
-/// `order` (robot indices) sorted by the robots' x; whatever order ties end in, the sweeps'
+/// The coordinate a pairwise sweep sorts on.
+#[derive(Debug, Clone, Copy)]
+enum Axis {
+    X,
+    Y,
+}
+
+impl Axis {
+    fn of(self, p: Vec2) -> f64 {
+        match self {
+            Axis::X => p.x,
+            Axis::Y => p.y,
+        }
+    }
+}
+
+/// `order` (robot indices) sorted along the axis on which the robots spread wider, and that
+/// axis. A sweep along x alone degrades to all pairs for a long chain abreast of a leader
+/// heading along x (every robot at the same x). Whatever order ties end in, the sweeps'
 /// results are the same.
-fn sort_by_x<'a>(order: &'a mut Vec<usize>, rows: &[RobotRow]) -> &'a [usize] {
+fn sort_along_wider_axis<'a>(order: &'a mut Vec<usize>, rows: &[RobotRow]) -> (&'a [usize], Axis) {
     if order.len() != rows.len() {
         order.clear();
         order.extend(0..rows.len());
     }
-    order.sort_by(|&a, &b| rows[a].pose.x.total_cmp(&rows[b].pose.x));
-    order
+    let spread = |key: fn(&RobotRow) -> f64| {
+        let (lo, hi) = rows
+            .iter()
+            .map(key)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        hi - lo
+    };
+    let axis = if spread(|r| r.pose.y) > spread(|r| r.pose.x) { Axis::Y } else { Axis::X };
+    order.sort_by(|&a, &b| axis.of(rows[a].pose.position()).total_cmp(&axis.of(rows[b].pose.position())));
+    (order, axis)
 }
 
-/// Smallest distance between two robots' centres: sweep in x, pruning pairs farther apart in x
+/// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
 /// than the best so far (exact; O(n log n) for spread-out formations). `order` is the sweep's
-/// (see [`sort_by_x`]).
+/// (see [`sort_along_wider_axis`]).
 fn min_pairwise_distance(rows: &[RobotRow], order: &mut Vec<usize>) -> Option<f64> {
     if rows.len() < 2 {
         return None;
     }
-    let order = sort_by_x(order, rows);
+    let (order, axis) = sort_along_wider_axis(order, rows);
     let mut best = f64::INFINITY;
     for (k, &i) in order.iter().enumerate() {
         for &j in &order[k + 1..] {
             let delta = rows[j].pose.position() - rows[i].pose.position();
-            if delta.x >= best {
+            if axis.of(delta) >= best {
                 break;
             }
             if !clearly_farther(delta, best) {
