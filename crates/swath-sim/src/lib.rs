@@ -7,6 +7,7 @@
 //! - [`actuators::DiffDrive`]: differential-drive wheel limits.
 //! - [`sim::Simulation`]: the time loop (world → sensors → controllers → limits → exact arc),
 //!   observed through the [`sim::Observer`] trait.
+//! - [`bench`] and [`chains`]: the workloads and the long-chain study of issue 5.
 //! - [`metrics`] and [`record`]: ground-truth metrics and the streaming, atomic run folder.
 //!
 //! ```
@@ -23,6 +24,7 @@
 
 pub mod actuators;
 pub mod bench;
+pub mod chains;
 pub mod metrics;
 pub mod record;
 pub mod rng;
