@@ -75,3 +75,28 @@ fn bad_flags_are_bad_input() {
     }
     assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "nothing written");
 }
+
+/// Issue 5: the same results whatever the thread count, as a user sees them: every workload at
+/// its quick size on 1 and 2 threads, compared by the digests in `bench.json` (FNV-1a of every
+/// simulation's final poses, commands and metrics; W1 runs on one thread either way).
+#[test]
+fn quick_workloads_give_the_same_digests_on_1_and_2_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = swath(dir.path(), &["bench", "--quick", "--threads", "1,2"]);
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("bench.json")).unwrap()).unwrap();
+    let figures = json["figures"].as_array().unwrap();
+    for workload in ["W1", "W2", "W3", "W4"] {
+        let runs: Vec<&Value> = figures.iter().filter(|f| f["workload"] == workload).collect();
+        assert!(!runs.is_empty(), "{workload} missing: {json}");
+        for f in &runs {
+            assert_eq!(f["digest"], runs[0]["digest"], "{workload}: {runs:?}");
+            assert_eq!(f["robot_steps"], runs[0]["robot_steps"], "{workload}");
+        }
+        if workload != "W1" {
+            let threads: Vec<u64> = runs.iter().filter_map(|f| f["threads"].as_u64()).collect();
+            assert_eq!(threads, [1, 2], "{workload}");
+        }
+    }
+}
