@@ -184,7 +184,10 @@ fn report(cases: &[Case]) {
     }
 }
 
-fn series(peaks: &[FollowerPeaks], f: fn(&FollowerPeaks) -> f64) -> Vec<(f64, f64)> {
+/// One quantity of a follower's peaks.
+type Measure = fn(&FollowerPeaks) -> f64;
+
+fn series(peaks: &[FollowerPeaks], f: Measure) -> Vec<(f64, f64)> {
     peaks.iter().map(|p| (p.robot as f64, f(p).max(FLOOR))).collect()
 }
 
@@ -218,16 +221,11 @@ where
         c.diverged
             .map_or(String::new(), |d| format!(" (until robot {} overflowed at t = {} s)", d.robot, d.t))
     };
-    let d_err: fn(&FollowerPeaks) -> f64 = |p| p.d_err;
-    let mut lines: Vec<(&[FollowerPeaks], fn(&FollowerPeaks) -> f64, RGBColor, String)> = Vec::new();
+    let d_err: Measure = |p| p.d_err;
+    let mut lines: Vec<(&[FollowerPeaks], Measure, RGBColor, String)> = Vec::new();
     let styles = [
         ("straight-ideal-1000", d_err, RGBColor(31, 119, 180), "ideal: peak |Δd|"),
-        (
-            "straight-ideal-1000",
-            (|p| p.beta_err) as fn(&FollowerPeaks) -> f64,
-            RGBColor(120, 170, 220),
-            "ideal: peak |Δβ|",
-        ),
+        ("straight-ideal-1000", (|p| p.beta_err) as Measure, RGBColor(120, 170, 220), "ideal: peak |Δβ|"),
         (
             "straight-limited-100",
             d_err,

@@ -8,7 +8,7 @@
 //! - [`motion::Integration`]: the motion model (the exact arc; forward Euler for reproductions).
 //! - [`sim::Simulation`]: the time loop (world → sensors → controllers → limits → exact arc),
 //!   observed through the [`sim::Observer`] trait.
-//! - [`bench`] and [`chains`]: the workloads and the long-chain study of issue 5.
+//! - [`bench`](mod@bench) and [`chains`]: the workloads and the long-chain study of issue 5.
 //! - [`metrics`] and [`record`]: ground-truth metrics and the streaming, atomic run folder.
 //!
 //! ```

@@ -179,9 +179,8 @@ pub struct Simulation {
     saturated: Vec<(bool, bool)>,
     /// Pairs of robots in contact last period, sorted.
     robot_contacts: Vec<(usize, usize)>,
-    /// Robot indices sorted by x for the pairwise sweeps, kept from period to period: robots
-    /// move little in a period, so sorting it again is nearly linear.
-    sweep_order: Vec<usize>,
+    /// Robots sorted along the wider axis for the pairwise sweeps, kept from period to period.
+    sweep: Vec<SweepEntry>,
     /// Scratch for the contacts found this period.
     sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
@@ -283,7 +282,7 @@ impl Simulation {
             wall_anchors: vec![None; f.followers + 1],
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
-            sweep_order: (0..=f.followers).collect(),
+            sweep: Vec::with_capacity(f.followers + 1),
             sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
@@ -503,15 +502,15 @@ impl Simulation {
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
-        let (order, axis) = sort_along_wider_axis(&mut self.sweep_order, &self.rows);
+        let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
         let now = &mut self.sweep_contacts;
         now.clear();
-        for (k, &i) in order.iter().enumerate() {
-            for &j in &order[k + 1..] {
-                let (p, q) = (self.rows[i].pose.position(), self.rows[j].pose.position());
-                if axis.of(q) - axis.of(p) > max_reach {
+        for (k, a) in sweep.iter().enumerate() {
+            for b in &sweep[k + 1..] {
+                if b.key - a.key > max_reach {
                     break;
                 }
+                let (i, j, p, q) = (a.robot, b.robot, a.position, b.position);
                 let reach = self.radii[i] + self.radii[j];
                 if !clearly_farther(p - q, reach) && (p - q).norm() < reach {
                     now.push((i.min(j), i.max(j)));
@@ -595,7 +594,7 @@ impl Simulation {
             };
             self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
-        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep_order) {
+        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep) {
             self.metrics.add_robot_distance(d);
         }
     }
@@ -687,58 +686,56 @@ fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearan
     d < radius && d < from_distance
 }
 
-/// The coordinate a pairwise sweep sorts on.
+/// One robot in a pairwise sweep: its centre and that centre's coordinate along the sweep.
 #[derive(Debug, Clone, Copy)]
-enum Axis {
-    X,
-    Y,
+struct SweepEntry {
+    /// x or y of `position`, whichever axis the robots spread wider on.
+    key: f64,
+    /// Robot index (0 is the leader).
+    robot: usize,
+    /// Its centre, world frame.
+    position: Vec2,
 }
 
-impl Axis {
-    fn of(self, p: Vec2) -> f64 {
-        match self {
-            Axis::X => p.x,
-            Axis::Y => p.y,
-        }
+/// The robots sorted along the axis on which they spread wider. A sweep along x alone degrades
+/// to all pairs for a long chain abreast of a leader heading along x (every robot at the same
+/// x). `sweep` keeps its order from the last call: robots move little in a period, so the sort
+/// is nearly linear. Whatever order ties end in, the sweeps' results are the same.
+fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) -> &'a [SweepEntry] {
+    if sweep.len() != rows.len() {
+        sweep.clear();
+        sweep.extend((0..rows.len()).map(|robot| SweepEntry { key: 0.0, robot, position: Vec2::ZERO }));
     }
-}
-
-/// `order` (robot indices) sorted along the axis on which the robots spread wider, and that
-/// axis. A sweep along x alone degrades to all pairs for a long chain abreast of a leader
-/// heading along x (every robot at the same x). Whatever order ties end in, the sweeps'
-/// results are the same.
-fn sort_along_wider_axis<'a>(order: &'a mut Vec<usize>, rows: &[RobotRow]) -> (&'a [usize], Axis) {
-    if order.len() != rows.len() {
-        order.clear();
-        order.extend(0..rows.len());
+    let (mut lo, mut hi) =
+        (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    for r in rows {
+        (lo.x, lo.y, hi.x, hi.y) =
+            (lo.x.min(r.pose.x), lo.y.min(r.pose.y), hi.x.max(r.pose.x), hi.y.max(r.pose.y));
     }
-    let spread = |key: fn(&RobotRow) -> f64| {
-        let (lo, hi) = rows
-            .iter()
-            .map(key)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
-        hi - lo
-    };
-    let axis = if spread(|r| r.pose.y) > spread(|r| r.pose.x) { Axis::Y } else { Axis::X };
-    order.sort_by(|&a, &b| axis.of(rows[a].pose.position()).total_cmp(&axis.of(rows[b].pose.position())));
-    (order, axis)
+    let along_y = hi.y - lo.y > hi.x - lo.x;
+    for e in sweep.iter_mut() {
+        e.position = rows[e.robot].pose.position();
+        e.key = if along_y { e.position.y } else { e.position.x };
+    }
+    sweep.sort_by(|a, b| a.key.total_cmp(&b.key));
+    sweep
 }
 
 /// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
-/// than the best so far (exact; O(n log n) for spread-out formations). `order` is the sweep's
+/// than the best so far (exact; O(n log n) for spread-out formations). `sweep` is the sweep's
 /// (see [`sort_along_wider_axis`]).
-fn min_pairwise_distance(rows: &[RobotRow], order: &mut Vec<usize>) -> Option<f64> {
+fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Option<f64> {
     if rows.len() < 2 {
         return None;
     }
-    let (order, axis) = sort_along_wider_axis(order, rows);
+    let sweep = sort_along_wider_axis(sweep, rows);
     let mut best = f64::INFINITY;
-    for (k, &i) in order.iter().enumerate() {
-        for &j in &order[k + 1..] {
-            let delta = rows[j].pose.position() - rows[i].pose.position();
-            if axis.of(delta) >= best {
+    for (k, a) in sweep.iter().enumerate() {
+        for b in &sweep[k + 1..] {
+            if b.key - a.key >= best {
                 break;
             }
+            let delta = b.position - a.position;
             if !clearly_farther(delta, best) {
                 best = best.min(delta.x.hypot(delta.y));
             }
