@@ -26,7 +26,9 @@ impl Vec2 {
 
     /// The unit vector at `angle` radians from +x.
     pub fn from_angle(angle: f64) -> Self {
-        Vec2::new(libm::cos(angle), libm::sin(angle))
+        // One argument reduction for both; the same bits as `cos` and `sin` apart.
+        let (s, c) = libm::sincos(angle);
+        Vec2::new(c, s)
     }
 
     /// Euclidean length.
@@ -51,7 +53,7 @@ impl Vec2 {
 
     /// The vector rotated by `angle` radians counter-clockwise.
     pub fn rotated(self, angle: f64) -> Self {
-        let (s, c) = (libm::sin(angle), libm::cos(angle));
+        let (s, c) = libm::sincos(angle);
         Vec2::new(c * self.x - s * self.y, s * self.x + c * self.y)
     }
 
@@ -152,7 +154,24 @@ impl Pose {
 ///
 /// Non-finite input is returned unchanged, so that a NaN stays visible to the caller's
 /// finiteness checks instead of being turned into a plausible angle.
+///
+/// Angles in the loop are almost always within one turn of the range (a sum or difference of
+/// two wrapped angles), so those are handled by one comparison and at most one exact
+/// subtraction: for `π < |angle| ≤ 3π`, `angle ∓ 2π` is exact (Sterbenz: the operands are
+/// within a factor 2 of each other) and is what `remainder` returns there, so the result is the
+/// same bit for bit as the general path below.
 pub fn wrap_angle(angle: f64) -> f64 {
+    if angle > -PI && angle <= PI {
+        return angle;
+    }
+    if angle > PI && angle - TAU <= PI {
+        return angle - TAU;
+    }
+    if angle <= -PI && angle + TAU > -PI {
+        // `remainder` gives a zero the sign of its argument: −2π wraps to −0.
+        let a = angle + TAU;
+        return if a == 0.0 { -0.0 } else { a };
+    }
     if !angle.is_finite() {
         return angle;
     }
@@ -177,12 +196,8 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         libm::sin(h) / h
     };
     let chord = v * dt * sinc;
-    let dir = pose.phi + h;
-    Pose::new(
-        pose.x + chord * libm::cos(dir),
-        pose.y + chord * libm::sin(dir),
-        wrap_angle(pose.phi + omega * dt),
-    )
+    let dir = Vec2::from_angle(pose.phi + h);
+    Pose::new(pose.x + chord * dir.x, pose.y + chord * dir.y, wrap_angle(pose.phi + omega * dt))
 }
 
 #[cfg(test)]
@@ -196,6 +211,38 @@ mod tests {
         assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
         assert!((wrap_angle(0.5 + 4.0 * TAU) - 0.5).abs() < 1e-12);
         assert!(wrap_angle(f64::NAN).is_nan());
+    }
+
+    /// The fast paths give the bits of the general one (`remainder`), across and at their edges.
+    #[test]
+    fn wrap_angle_fast_paths_match_remainder() {
+        let general = |a: f64| {
+            let r = libm::remainder(a, TAU);
+            if r <= -PI { r + TAU } else { r }
+        };
+        let edges = [PI, -PI, 3.0 * PI, -3.0 * PI, TAU, -TAU, 0.0, -0.0, 1e300, -1e300];
+        let near_edges = edges
+            .into_iter()
+            .flat_map(|e| [e, libm::nextafter(e, f64::INFINITY), libm::nextafter(e, f64::NEG_INFINITY)]);
+        let sweep = (0..20_001).map(|k| -4.0 * PI + 8.0 * PI * f64::from(k) / 20_000.0);
+        for a in near_edges.chain(sweep) {
+            assert_eq!(wrap_angle(a).to_bits(), general(a).to_bits(), "angle {a:e}");
+        }
+    }
+
+    /// `sincos` (in `from_angle`) gives the bits of `sin` and `cos`, from tiny to large angles.
+    #[test]
+    fn from_angle_matches_sin_and_cos() {
+        let tiny = (0..200).map(|k| libm::ldexp(1.0 + f64::from(k) / 200.0, -30 + k / 10));
+        let sweep = (0..20_001).map(|k| -40.0 + 80.0 * f64::from(k) / 20_000.0);
+        for a in tiny.clone().chain(tiny.map(|a| -a)).chain(sweep).chain([0.0, -0.0, 1e10, -3e7]) {
+            let u = Vec2::from_angle(a);
+            assert_eq!(
+                (u.x.to_bits(), u.y.to_bits()),
+                (libm::cos(a).to_bits(), libm::sin(a).to_bits()),
+                "{a:e}"
+            );
+        }
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! - [`motion::Integration`]: the motion model (the exact arc; forward Euler for reproductions).
 //! - [`sim::Simulation`]: the time loop (world → sensors → controllers → limits → exact arc),
 //!   observed through the [`sim::Observer`] trait.
+//! - [`bench`](mod@bench) and [`chains`]: the workloads and the long-chain study of issue 5.
 //! - [`metrics`] and [`record`]: ground-truth metrics and the streaming, atomic run folder.
 //!
 //! ```
@@ -24,6 +25,7 @@
 
 pub mod actuators;
 pub mod bench;
+pub mod chains;
 pub mod metrics;
 pub mod motion;
 pub mod record;

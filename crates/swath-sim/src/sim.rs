@@ -18,8 +18,8 @@ use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::rng::{Device, Rng, stream};
 use crate::scenario::{FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
-    Link, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget, alpha_from_bearing,
-    true_alpha, true_relative,
+    Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
+    alpha_from_bearing,
 };
 use crate::wall::Wall;
 
@@ -155,6 +155,8 @@ pub struct Simulation {
     leader: LeaderController,
     laws: Vec<FollowerLaw>,
     links: Vec<FollowerLink>,
+    /// Each link's true geometry this period (shared by its two sensors and the ground truth).
+    link_truth: Vec<LinkTruth>,
     /// Every robot's range ring: the leader's always (its wall sensors), the others' in ring mode.
     rings: Vec<Option<RangeRing>>,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies.
@@ -169,12 +171,18 @@ pub struct Simulation {
     radii: Vec<f64>,
     /// Whether each robot was against the wall last period (collisions count as they begin).
     touching_wall: Vec<bool>,
-    /// Each robot's distance to the wall this period (empty without a wall), length unit.
-    wall_distances: Vec<f64>,
+    /// Each robot's distance to the wall this period, or a bound on it (empty without a wall).
+    wall_distances: Vec<WallClearance>,
+    /// Each robot's last exactly computed wall distance and where it was, length unit.
+    wall_anchors: Vec<Option<(Vec2, f64)>>,
     /// Per robot, whether its wheels saturated (last period, this period): onsets are events.
     saturated: Vec<(bool, bool)>,
     /// Pairs of robots in contact last period, sorted.
     robot_contacts: Vec<(usize, usize)>,
+    /// Robots sorted along the wider axis for the pairwise sweeps, kept from period to period.
+    sweep: Vec<SweepEntry>,
+    /// Scratch for the contacts found this period.
+    sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
     faults_announced: usize,
     /// Scratch for [`LeaderDebug`]: sensor returns and path points, world frame.
@@ -258,6 +266,7 @@ impl Simulation {
             leader,
             laws: vec![law; f.followers],
             links,
+            link_truth: Vec::with_capacity(f.followers),
             rings,
             bodies: Vec::with_capacity(f.followers + 1),
             drive,
@@ -270,8 +279,11 @@ impl Simulation {
                 .collect(),
             touching_wall: vec![false; f.followers + 1],
             wall_distances: Vec::with_capacity(f.followers + 1),
+            wall_anchors: vec![None; f.followers + 1],
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
+            sweep: Vec::with_capacity(f.followers + 1),
+            sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
             debug_path: Vec::new(),
@@ -374,8 +386,11 @@ impl Simulation {
         }
 
         // Followers, in chain order.
+        self.link_truth.clear();
         for k in 0..self.laws.len() {
             let (pred, me) = (self.rows[k], self.rows[k + 1]);
+            let truth = LinkTruth::new(pred.pose, me.pose);
+            self.link_truth.push(truth);
             let sigma = self.laws[k].side.sign();
             let (pred_radius, my_radius) = (self.radii[k], self.radii[k + 1]);
             let (link_silent, blind, stopped) = (
@@ -392,8 +407,9 @@ impl Simulation {
                 expected_bearing: -sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_follower;
-            if let Some(seen) =
-                dev.measure(t, pred.pose, &target, self.rings[k].as_ref(), rng).filter(|_| !link_silent)
+            if let Some(seen) = dev
+                .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
+                .filter(|_| !link_silent)
             {
                 let message = PredecessorMessage {
                     v: pred.command.v,
@@ -412,8 +428,9 @@ impl Simulation {
                 expected_bearing: sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_predecessor;
-            let measurement =
-                dev.measure(t, me.pose, &target, self.rings[k + 1].as_ref(), rng).filter(|_| !blind);
+            let measurement = dev
+                .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
+                .filter(|_| !blind);
             // Fallback without a measurement or a message: stop (bounded, and never runs away).
             let command = match (measurement, message) {
                 (Some(m), Some(msg)) => self.laws[k].command(m, msg),
@@ -485,28 +502,29 @@ impl Simulation {
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
-        let mut order: Vec<usize> = (0..self.rows.len()).collect();
-        order.sort_by(|&a, &b| self.rows[a].pose.x.total_cmp(&self.rows[b].pose.x));
-        let mut now = Vec::new();
-        for (k, &i) in order.iter().enumerate() {
-            for &j in &order[k + 1..] {
-                let (p, q) = (self.rows[i].pose.position(), self.rows[j].pose.position());
-                if q.x - p.x > max_reach {
+        let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
+        let now = &mut self.sweep_contacts;
+        now.clear();
+        for (k, a) in sweep.iter().enumerate() {
+            for b in &sweep[k + 1..] {
+                if b.key - a.key > max_reach {
                     break;
                 }
-                if (p - q).norm() < self.radii[i] + self.radii[j] {
+                let (i, j, p, q) = (a.robot, b.robot, a.position, b.position);
+                let reach = self.radii[i] + self.radii[j];
+                if !clearly_farther(p - q, reach) && (p - q).norm() < reach {
                     now.push((i.min(j), i.max(j)));
                 }
             }
         }
         now.sort_unstable();
-        for &(i, j) in &now {
+        for &(i, j) in now.iter() {
             if self.robot_contacts.binary_search(&(i, j)).is_err() {
                 self.metrics.robot_collisions += 1;
                 observer.on_event(t, i + 1, &format!("robot_collision:{}", j + 1))?;
             }
         }
-        self.robot_contacts = now;
+        core::mem::swap(&mut self.robot_contacts, &mut self.sweep_contacts);
         Ok(())
     }
 
@@ -555,25 +573,19 @@ impl Simulation {
 
     /// Ground-truth errors of this period (before the move), into `self.errors` and the metrics.
     fn ground_truth(&mut self, t: f64) {
-        // Each robot's distance to the wall, once per period: the metrics and the collision
-        // check of the move both use it (closest points on an ellipse are the loop's dearest query).
-        self.wall_distances.clear();
-        if let Some(wall) = &self.wall {
-            self.wall_distances.extend(self.rows.iter().map(|r| wall.distance(r.pose.position())));
-        }
+        self.wall_clearances();
         let wall_err = match (&self.leader, self.wall_distances.first()) {
-            (LeaderController::Servo { servo, .. }, Some(d)) => Some(d - servo.params().wall_distance),
+            (LeaderController::Servo { servo, .. }, Some(d)) => {
+                Some(d.distance - servo.params().wall_distance)
+            }
             _ => None,
         };
         self.errors[0] = ErrorRow { wall_err, ..ErrorRow::default() };
         if let Some(e) = wall_err {
             self.metrics.add_wall_error(t, e);
         }
-        for k in 0..self.laws.len() {
-            let (pred, me) = (self.rows[k].pose, self.rows[k + 1].pose);
-            let m = true_relative(me, pred.position());
-            let law = &self.laws[k];
-            let e = FormationErrors::new(law.spacing, law.side, m, true_alpha(pred, me));
+        for (k, (law, truth)) in self.laws.iter().zip(&self.link_truth).enumerate() {
+            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
             self.errors[k + 1] = ErrorRow {
                 d_err: Some(e.d_err),
                 beta_err: Some(e.beta_err),
@@ -582,11 +594,42 @@ impl Simulation {
             };
             self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
-        for &d in &self.wall_distances {
-            self.metrics.add_wall_distance(d);
-        }
-        if let Some(d) = min_pairwise_distance(&self.rows) {
+        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep) {
             self.metrics.add_robot_distance(d);
+        }
+    }
+
+    /// Each robot's distance to the wall this period into `wall_distances` and the metrics'
+    /// minimum: the collision check of the move uses it too.
+    ///
+    /// Closest points on an ellipse are the loop's dearest query, and only two things need the
+    /// exact value: the servoing leader's wall error, and a distance that could lower the
+    /// minimum so far. The distance to a set is 1-Lipschitz, so from a robot's last exact
+    /// distance `d₀` at `p₀` it is at least `d₀ − |p − p₀|` now; where that bound is no lower
+    /// than the minimum so far, the exact value could not change the metrics, and the bound is
+    /// kept instead (the collision check computes the exact value when the bound is too low for
+    /// it). The metrics are the same bit for bit as with every distance exact; `WALL_BOUND_SLACK`
+    /// covers the rounding of the computed distances.
+    fn wall_clearances(&mut self) {
+        self.wall_distances.clear();
+        let Some(wall) = &self.wall else { return };
+        let servo_leader = matches!(self.leader, LeaderController::Servo { .. });
+        for (i, row) in self.rows.iter().enumerate() {
+            let p = row.pose.position();
+            let bound = self.wall_anchors[i].map(|(at, d)| d - (p - at).norm() - WALL_BOUND_SLACK);
+            let floor = self.metrics.min_wall_distance();
+            let bound_suffices =
+                !(i == 0 && servo_leader) && bound.zip(floor).is_some_and(|(bound, floor)| bound >= floor);
+            let clearance = match bound {
+                Some(bound) if bound_suffices => WallClearance { distance: bound, exact: false },
+                _ => {
+                    let d = wall.distance(p);
+                    self.wall_anchors[i] = Some((p, d));
+                    self.metrics.add_wall_distance(d);
+                    WallClearance { distance: d, exact: true }
+                }
+            };
+            self.wall_distances.push(clearance);
         }
     }
 
@@ -604,19 +647,38 @@ impl Simulation {
     }
 }
 
-/// True when moving a body of `radius` from `from` (at `from_distance` from the wall) to `to`
-/// would cross the wall or bring it closer to the wall than its radius (a body already that
-/// close may still move away).
-fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, from_distance: f64) -> bool {
+/// Slack on the Lipschitz bound of [`Simulation::wall_clearances`], length unit: far above the
+/// rounding of a computed wall distance, far below any distance the metrics report.
+const WALL_BOUND_SLACK: f64 = 1e-9;
+
+/// A robot's distance to the wall this period: exact, or a lower bound on it.
+#[derive(Debug, Clone, Copy)]
+struct WallClearance {
+    /// Length unit.
+    distance: f64,
+    /// Whether `distance` is the exact one (else it is a lower bound).
+    exact: bool,
+}
+
+/// True when moving a body of `radius` from `from` (at `from` from the wall) to `to` would
+/// cross the wall or bring it closer to the wall than its radius (a body already that close may
+/// still move away).
+fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
     let step = to.position() - from.position();
     let length = step.norm();
     if length == 0.0 {
         return false;
     }
+    // The step cannot come closer than (distance − length) to the wall (triangle inequality),
+    // so when that is positive and at least the radius it neither crosses nor touches it.
+    let reach = clearance.distance - length;
+    if reach >= radius && reach > 0.0 {
+        return false;
+    }
     if wall.cast_ray(from.position(), step.angle(), length).is_some() {
         return true;
     }
-    // The step cannot end closer than from_distance − length (triangle inequality).
+    let from_distance = if clearance.exact { clearance.distance } else { wall.distance(from.position()) };
     if from_distance - length >= radius {
         return false;
     }
@@ -624,23 +686,68 @@ fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, from_distance: f64) ->
     d < radius && d < from_distance
 }
 
-/// Smallest distance between two robots' centres: sweep in x, pruning pairs farther apart in x
-/// than the best so far (exact; O(n log n) for spread-out formations).
-fn min_pairwise_distance(rows: &[RobotRow]) -> Option<f64> {
+/// One robot in a pairwise sweep: its centre and that centre's coordinate along the sweep.
+#[derive(Debug, Clone, Copy)]
+struct SweepEntry {
+    /// x or y of `position`, whichever axis the robots spread wider on.
+    key: f64,
+    /// Robot index (0 is the leader).
+    robot: usize,
+    /// Its centre, world frame.
+    position: Vec2,
+}
+
+/// The robots sorted along the axis on which they spread wider. A sweep along x alone degrades
+/// to all pairs for a long chain abreast of a leader heading along x (every robot at the same
+/// x). `sweep` keeps its order from the last call: robots move little in a period, so the sort
+/// is nearly linear. Whatever order ties end in, the sweeps' results are the same.
+fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) -> &'a [SweepEntry] {
+    if sweep.len() != rows.len() {
+        sweep.clear();
+        sweep.extend((0..rows.len()).map(|robot| SweepEntry { key: 0.0, robot, position: Vec2::ZERO }));
+    }
+    let (mut lo, mut hi) =
+        (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    for r in rows {
+        (lo.x, lo.y, hi.x, hi.y) =
+            (lo.x.min(r.pose.x), lo.y.min(r.pose.y), hi.x.max(r.pose.x), hi.y.max(r.pose.y));
+    }
+    let along_y = hi.y - lo.y > hi.x - lo.x;
+    for e in sweep.iter_mut() {
+        e.position = rows[e.robot].pose.position();
+        e.key = if along_y { e.position.y } else { e.position.x };
+    }
+    sweep.sort_by(|a, b| a.key.total_cmp(&b.key));
+    sweep
+}
+
+/// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
+/// than the best so far (exact; O(n log n) for spread-out formations). `sweep` is the sweep's
+/// (see [`sort_along_wider_axis`]).
+fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Option<f64> {
     if rows.len() < 2 {
         return None;
     }
-    let mut xs: Vec<(f64, f64)> = rows.iter().map(|r| (r.pose.x, r.pose.y)).collect();
-    xs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let sweep = sort_along_wider_axis(sweep, rows);
     let mut best = f64::INFINITY;
-    for i in 0..xs.len() {
-        for j in i + 1..xs.len() {
-            let dx = xs[j].0 - xs[i].0;
-            if dx >= best {
+    for (k, a) in sweep.iter().enumerate() {
+        for b in &sweep[k + 1..] {
+            if b.key - a.key >= best {
                 break;
             }
-            best = best.min(dx.hypot(xs[j].1 - xs[i].1));
+            let delta = b.position - a.position;
+            if !clearly_farther(delta, best) {
+                best = best.min(delta.x.hypot(delta.y));
+            }
         }
     }
     Some(best)
+}
+
+/// True when `|delta| > distance` for certain, judged on the squared length without a square
+/// root: a cheap filter in front of an exact `hypot`, which decides every case it lets through.
+/// The squared length is within a few ulps of `|delta|²`, far inside the factor `1 + 1e-12`,
+/// so the filter never rejects a pair that `hypot` would count, and results are unchanged.
+fn clearly_farther(delta: Vec2, distance: f64) -> bool {
+    delta.dot(delta) > distance * distance * (1.0 + 1e-12)
 }
