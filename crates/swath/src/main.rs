@@ -36,7 +36,7 @@ enum Cmd {
         out: Option<PathBuf>,
         /// Replace the value at a dotted key with a TOML value before validation,
         /// e.g. --set formation.spacing=3 or --set 'wall={shape="circle",center=[0.0,12.0],radius=9.0}';
-        /// an index picks an entry of an existing array: --set 'formation.initial_offsets[0][1]=0.5'.
+        /// an index picks an entry of an existing array: `--set formation.initial_offsets[0][1]=0.5`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
         /// Replace the scenario's seed.
