@@ -109,7 +109,7 @@ impl Workload {
     /// One line on what it runs.
     pub fn description(self) -> &'static str {
         match self {
-            Workload::W1 => "paper-convex, its sensing, no recording",
+            Workload::W1 => "paper-convex, its sensing, no recording, no coverage raster",
             Workload::W2 => {
                 "formations of 10 on a 1200-segment closed wall, 8-ray rings (independent formations: not yet the real W2)"
             }
@@ -224,16 +224,22 @@ pub fn run(workload: Workload, size: Size, threads: usize) -> Result<Figure, Ben
     }
 }
 
+/// Every workload runs with the coverage raster off: the workloads measure the simulation as
+/// issue 5 defines it (sensing, control, motion, no recording), and the raster is a recording of
+/// the swept area. Its own cost is measured apart (BENCHMARKS.md).
+pub const NO_COVERAGE: &str = "coverage.enabled=false";
+
 /// `paper-convex` shortened (or lengthened) to `steps` control steps; the built-in as it is for
 /// [`PAPER_CONVEX_STEPS`]. Shorter runs measure errors from half-way (`metrics.settle_time`).
 pub fn paper_convex(steps: u64) -> Result<Scenario, BenchError> {
-    let (scenario, _) = load("paper-convex", &[], None)?;
+    let (scenario, _) = load("paper-convex", &[NO_COVERAGE.to_owned()], None)?;
     if steps == scenario.steps {
         return Ok(scenario);
     }
     let duration = steps as f64 * scenario.dt;
     let settle = scenario.metrics.settle_time.min(0.5 * duration);
-    let overrides = [format!("duration={duration:?}"), format!("metrics.settle_time={settle:?}")];
+    let overrides =
+        [NO_COVERAGE.to_owned(), format!("duration={duration:?}"), format!("metrics.settle_time={settle:?}")];
     Ok(load("paper-convex", &overrides, None)?.0)
 }
 
@@ -279,7 +285,7 @@ initial_offsets = [[0.3, -0.2, 0.1]]
         y = 100.0 * k as f64,
         followers = CHAIN_ROBOTS - 1,
     );
-    Ok(load_text(&text, &[], None)?.0)
+    Ok(load_text(&text, &[NO_COVERAGE.to_owned()], None)?.0)
 }
 
 /// Formation `k` of W2 (of at most [`W2_MAX_FORMATIONS`]): a closed polyline of
@@ -348,7 +354,7 @@ relative = {{ mode = "ring" }}
         followers = CHAIN_ROBOTS - 1,
         mounts = mounts.join(", "),
     );
-    Ok(load_text(&text, &[], None)?.0)
+    Ok(load_text(&text, &[NO_COVERAGE.to_owned()], None)?.0)
 }
 
 /// Steps `sim` to the end of its scenario.
