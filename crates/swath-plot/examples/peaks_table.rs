@@ -7,9 +7,10 @@ use std::f64::consts::FRAC_PI_2;
 use std::fmt::Write as _;
 
 use swath_core::follower::{Command, FollowerGains, FollowerLaw, PredecessorMessage, Side};
-use swath_core::math::{Pose, arc_step};
+use swath_core::math::Pose;
 use swath_plot::peaks::{PeakReport, Place, Signal, TrackRecorder, analyse};
 use swath_plot::report::format_number as f;
+use swath_sim::motion::Integration;
 use swath_sim::scenario::load;
 use swath_sim::sensing::{true_alpha, true_relative};
 use swath_sim::sim::Simulation;
@@ -195,6 +196,7 @@ fn steady_turn(radius: f64, speed: f64, spacing: f64, inside: bool, euler: bool,
     // At the equilibrium: each follower L to the right of the one before, same heading.
     let mut poses: Vec<Pose> = (0..3).map(|i| Pose::new(0.0, -spacing * f64::from(i), 0.0)).collect();
     let mut out = [(0.0, 0.0); 2];
+    let motion = if euler { Integration::Euler } else { Integration::Exact };
     for _ in 0..(60.0 / dt).round() as u64 {
         let mut commands = vec![Command::new(speed, omega)];
         for i in 1..3 {
@@ -210,11 +212,7 @@ fn steady_turn(radius: f64, speed: f64, spacing: f64, inside: bool, euler: bool,
             commands.push(law.command(m, msg));
         }
         for (p, c) in poses.iter_mut().zip(&commands) {
-            *p = if euler {
-                Pose::new(p.x + c.v * dt * p.phi.cos(), p.y + c.v * dt * p.phi.sin(), p.phi + c.omega * dt)
-            } else {
-                arc_step(*p, c.v, c.omega, dt)
-            };
+            *p = motion.step(*p, c.v, c.omega, dt);
         }
     }
     out

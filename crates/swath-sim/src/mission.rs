@@ -297,36 +297,23 @@ impl Mission {
             self.finish();
             return;
         }
-        if fold || self.laps >= self.spec.max_laps {
-            // Into the core: a quarter turn toward the followers (radius (n − ½)·L keeps the
-            // innermost robot moving forward), then pass 1 along the lap's inner track.
-            let side = -self.lap_wall_sign();
-            let radius = (self.robots as f64 - 0.5) * self.spacing;
-            self.begin_segment();
+        // Either into the core (pass 1 along the lap's inner track) or inward to the next lap,
+        // which servoes the last lap's inner track (the leader meets it at an angle and turns
+        // onto it): both by a quarter turn toward the followers, of radius (n − ½)·L, which
+        // keeps the innermost robot moving forward.
+        let into_core = fold || self.laps >= self.spec.max_laps;
+        self.begin_segment();
+        if into_core {
             self.next_wall = None;
-            self.phase = Phase::Turn {
-                sign: side,
-                radius,
-                speed: self.base.speed,
-                angle: PI / 2.0,
-                next_far: false,
-                then_lap: false,
-            };
-        } else {
-            // Inward by a quarter turn toward the followers, then the next lap servoes the last
-            // lap's inner track (the leader meets it at an angle and turns onto it).
-            let side = -self.lap_wall_sign();
-            let radius = (self.robots as f64 - 0.5) * self.spacing;
-            self.begin_segment();
-            self.phase = Phase::Turn {
-                sign: side,
-                radius,
-                speed: self.base.speed,
-                angle: PI / 2.0,
-                next_far: false,
-                then_lap: true,
-            };
         }
+        self.phase = Phase::Turn {
+            sign: -self.lap_wall_sign(),
+            radius: (self.robots as f64 - 0.5) * self.spacing,
+            speed: self.base.speed,
+            angle: PI / 2.0,
+            next_far: false,
+            then_lap: !into_core,
+        };
     }
 
     fn end_pass(&mut self, far: bool) {
