@@ -62,27 +62,47 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quad
     if n < 3 {
         return Err(FitError::TooFewDistinctX);
     }
-    if points.clone().any(|p| !p.is_finite()) {
+    // One pass for the sums of x and of y. A non-finite coordinate makes its sum non-finite
+    // (∞ and NaN absorb every finite term, and ∞ − ∞ is NaN), so finite sums clear every point;
+    // non-finite sums may also come from finite points overflowing, so then each is checked.
+    // std's `sum` folds from −0.0 in the same order, so the mean has the bits of
+    // `map(|p| p.x).sum()`.
+    let (mut sum_x, mut sum_y) = (-0.0, -0.0);
+    for p in points.clone() {
+        sum_x += p.x;
+        sum_y += p.y;
+    }
+    if !(sum_x.is_finite() && sum_y.is_finite()) && points.clone().any(|p| !p.is_finite()) {
         return Err(FitError::NonFinite);
     }
-    let mean = points.clone().map(|p| p.x).sum::<f64>() / n as f64;
-    let scale = points.clone().map(|p| libm::fabs(p.x - mean)).fold(0.0, f64::max);
+    let mean = sum_x / n as f64;
+    // `fold(0.0, f64::max)` of |x − mean|, written as a comparison (the same for every value,
+    // NaN included: `max` ignores it, and so does a false comparison).
+    let mut scale = 0.0;
+    for p in points.clone() {
+        let d = libm::fabs(p.x - mean);
+        if d > scale {
+            scale = d;
+        }
+    }
     if scale <= 0.0 {
         return Err(FitError::TooFewDistinctX);
     }
-    // Normal equations M·[C, B, A] = r with M_jk = Σ u^{j+k}, r_j = Σ y u^j.
-    let mut pow = [0.0f64; 5];
-    let mut rhs = [0.0f64; 3];
+    // Normal equations M·[C, B, A] = r with M_jk = Σ u^{j+k}, r_j = Σ y u^j. The powers are
+    // built as u, u·u, (u·u)·u, ((u·u)·u)·u and summed point by point in order; Σ u⁰ is n
+    // (exact) and Σ y u⁰ is Σ y.
+    let (mut pow, mut rhs) = ([n as f64, 0.0, 0.0, 0.0, 0.0], [0.0f64; 3]);
     for p in points {
         let u = (p.x - mean) / scale;
-        let mut uk = 1.0;
-        for (k, slot) in pow.iter_mut().enumerate() {
-            *slot += uk;
-            if k < 3 {
-                rhs[k] += p.y * uk;
-            }
-            uk *= u;
-        }
+        let u2 = u * u;
+        let u3 = u2 * u;
+        pow[1] += u;
+        pow[2] += u2;
+        pow[3] += u3;
+        pow[4] += u3 * u;
+        rhs[0] += p.y;
+        rhs[1] += p.y * u;
+        rhs[2] += p.y * u2;
     }
     let mut m = [
         [pow[0], pow[1], pow[2], rhs[0]],
@@ -295,6 +315,78 @@ mod tests {
         // Clean data: the same fit as plain least squares, bit for bit.
         let clean: Vec<Vec2> = (0..50).map(|i| i as f64 * 0.1).map(|x| Vec2::new(x, q.value(x))).collect();
         assert_eq!(fit_quadratic_trimmed(&clean, 0.5, &mut Vec::new()), fit_quadratic(&clean));
+    }
+
+    /// The fit as first written (a pass per quantity, powers by a loop), for the bit-for-bit
+    /// test of the fused passes.
+    fn reference_fit(points: &[Vec2]) -> Result<Quadratic, FitError> {
+        let n = points.len();
+        if n < 3 {
+            return Err(FitError::TooFewDistinctX);
+        }
+        if points.iter().any(|p| !p.is_finite()) {
+            return Err(FitError::NonFinite);
+        }
+        let mean = points.iter().map(|p| p.x).sum::<f64>() / n as f64;
+        let scale = points.iter().map(|p| libm::fabs(p.x - mean)).fold(0.0, f64::max);
+        if scale <= 0.0 {
+            return Err(FitError::TooFewDistinctX);
+        }
+        let mut pow = [0.0f64; 5];
+        let mut rhs = [0.0f64; 3];
+        for p in points {
+            let u = (p.x - mean) / scale;
+            let mut uk = 1.0;
+            for (k, slot) in pow.iter_mut().enumerate() {
+                *slot += uk;
+                if k < 3 {
+                    rhs[k] += p.y * uk;
+                }
+                uk *= u;
+            }
+        }
+        let mut m = [
+            [pow[0], pow[1], pow[2], rhs[0]],
+            [pow[1], pow[2], pow[3], rhs[1]],
+            [pow[2], pow[3], pow[4], rhs[2]],
+        ];
+        let coef = solve3(&mut m, 1e-9 * n as f64).ok_or(FitError::TooFewDistinctX)?;
+        let (c0, b0, a0) = (coef[0], coef[1], coef[2]);
+        let (s, s2) = (scale, scale * scale);
+        Ok(Quadratic {
+            a: a0 / s2,
+            b: b0 / s - 2.0 * a0 * mean / s2,
+            c: c0 - b0 * mean / s + a0 * mean * mean / s2,
+        })
+    }
+
+    fn bits(q: Result<Quadratic, FitError>) -> Result<[u64; 3], FitError> {
+        q.map(|q| [q.a.to_bits(), q.b.to_bits(), q.c.to_bits()])
+    }
+
+    proptest! {
+        /// The fused passes give the reference's coefficients bit for bit (and its errors).
+        #[test]
+        fn fused_fit_has_the_bits_of_the_reference(
+            pts in proptest::collection::vec((-30.0f64..30.0, -10.0f64..10.0), 0..400),
+            repeat_x in proptest::bool::ANY,
+            poison in proptest::option::of((0usize..400, proptest::sample::select(alloc::vec![
+                f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308, f64::MAX,
+            ]), proptest::bool::ANY)),
+        ) {
+            let mut pts: Vec<Vec2> = pts.iter().map(|&(x, y)| Vec2::new(if repeat_x { libm::round(x) } else { x }, y)).collect();
+            // A non-finite or huge coordinate somewhere (huge ones overflow the sums).
+            if let Some((k, v, in_x)) = poison {
+                let k = k % pts.len().max(1);
+                if let Some(p) = pts.get_mut(k) {
+                    if in_x { p.x = v } else { p.y = v }
+                }
+                if v.is_finite() {
+                    pts.extend_from_slice(&[Vec2::new(v, v), Vec2::new(v, -v)]);
+                }
+            }
+            prop_assert_eq!(bits(fit_quadratic(&pts)), bits(reference_fit(&pts)));
+        }
     }
 
     proptest! {

@@ -26,9 +26,7 @@ impl Vec2 {
 
     /// The unit vector at `angle` radians from +x.
     pub fn from_angle(angle: f64) -> Self {
-        // One argument reduction for both; the same bits as `cos` and `sin` apart.
-        let (s, c) = libm::sincos(angle);
-        Vec2::new(c, s)
+        Rotation::new(angle).unit()
     }
 
     /// Euclidean length.
@@ -51,15 +49,78 @@ impl Vec2 {
         libm::atan2(self.y, self.x)
     }
 
+    /// `(self.angle(), (-self).angle())`: the angles of the vector and of its opposite, with
+    /// the bits of two `atan2` calls for the cost of about one.
+    ///
+    /// libm's `atan2(y, x)` (FreeBSD's `e_atan2.c`) reduces to `z = atan(|y/x|)` and then picks
+    /// `z`, `−z`, `π − (z − π_lo)` or `(z − π_lo) − π` by the signs of `x` and `y`. Negating
+    /// both flips both signs and leaves `|y/x|` unchanged (IEEE division is exact in sign), so
+    /// the opposite's angle is the other case of the same `z`. The special cases of `atan2`
+    /// (a zero, infinite or NaN component, `|x| = 1`, a ratio beyond `2^±64`) take the two
+    /// calls; a test checks every case against `atan2` bit for bit.
+    pub fn angle_and_opposite(self) -> (f64, f64) {
+        // π − fl(π), as libm's atan2 writes it (1.2246467991473532e-16).
+        const PI_LO: f64 = f64::from_bits(0x3ca1_a626_3314_5c07);
+        let (y, x) = (self.y, self.x);
+        let (ix, iy) = ((x.to_bits() >> 32) as u32 & 0x7fff_ffff, (y.to_bits() >> 32) as u32 & 0x7fff_ffff);
+        let ordinary = x.is_finite()
+            && y.is_finite()
+            && x != 0.0
+            && y != 0.0
+            && libm::fabs(x) != 1.0
+            && ix.wrapping_add(64 << 20) >= iy
+            && iy.wrapping_add(64 << 20) >= ix;
+        if !ordinary {
+            return (libm::atan2(y, x), libm::atan2(-y, -x));
+        }
+        let z = libm::atan(libm::fabs(y / x));
+        // 2·sign(x) + sign(y), as `atan2` numbers the quadrants; the opposite is `m ^ 3`.
+        let m = u32::from(y.is_sign_negative()) | (u32::from(x.is_sign_negative()) << 1);
+        let pick = |m: u32| match m {
+            0 => z,
+            1 => -z,
+            2 => PI - (z - PI_LO),
+            _ => (z - PI_LO) - PI,
+        };
+        (pick(m), pick(m ^ 3))
+    }
+
     /// The vector rotated by `angle` radians counter-clockwise.
     pub fn rotated(self, angle: f64) -> Self {
-        let (s, c) = libm::sincos(angle);
-        Vec2::new(c * self.x - s * self.y, s * self.x + c * self.y)
+        Rotation::new(angle).apply(self)
     }
 
     /// True when both components are finite.
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite()
+    }
+}
+
+/// A rotation by a fixed angle, its sine and cosine computed once: [`Vec2::rotated`] and
+/// [`Vec2::from_angle`] are a rotation made afresh, so one kept and applied to several vectors
+/// gives each the same bits for one `sincos`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rotation {
+    sin: f64,
+    cos: f64,
+}
+
+impl Rotation {
+    /// The rotation by `angle` radians counter-clockwise.
+    pub fn new(angle: f64) -> Self {
+        // One argument reduction for both; the same bits as `sin` and `cos` apart.
+        let (sin, cos) = libm::sincos(angle);
+        Rotation { sin, cos }
+    }
+
+    /// `v` rotated.
+    pub fn apply(self, v: Vec2) -> Vec2 {
+        Vec2::new(self.cos * v.x - self.sin * v.y, self.sin * v.x + self.cos * v.y)
+    }
+
+    /// The unit vector at the angle, `(cos, sin)`.
+    pub fn unit(self) -> Vec2 {
+        Vec2::new(self.cos, self.sin)
     }
 }
 
@@ -242,6 +303,52 @@ mod tests {
                 (libm::cos(a).to_bits(), libm::sin(a).to_bits()),
                 "{a:e}"
             );
+        }
+    }
+
+    /// `angle_and_opposite` gives the bits of `atan2` for the vector and its opposite, over
+    /// every quadrant, the axes, the special values and ratios around its `2^±64` cut-offs.
+    #[test]
+    fn angle_and_opposite_match_atan2() {
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            1e-300,
+            -1e-300,
+            5e-324,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            0.5,
+            -2.0,
+            libm::ldexp(1.0, 64),
+            libm::ldexp(1.0, -64),
+            libm::ldexp(1.0, 65),
+            libm::ldexp(1.0, -65),
+            libm::ldexp(1.5, 64),
+            libm::ldexp(1.5, -64),
+        ];
+        let mut values: alloc::vec::Vec<f64> = specials
+            .into_iter()
+            .flat_map(|v| [v, libm::nextafter(v, f64::INFINITY), libm::nextafter(v, f64::NEG_INFINITY)])
+            .collect();
+        values.extend((0..400).map(|k| libm::sin(f64::from(k) * 0.7) * libm::exp(f64::from(k % 40) - 20.0)));
+        for &x in &values {
+            for &y in &values {
+                let v = Vec2::new(x, y);
+                let (a, b) = v.angle_and_opposite();
+                let (ea, eb) = (libm::atan2(y, x), libm::atan2(-y, -x));
+                assert!(a.to_bits() == ea.to_bits() || (a.is_nan() && ea.is_nan()), "({x:e}, {y:e})");
+                assert!(
+                    b.to_bits() == eb.to_bits() || (b.is_nan() && eb.is_nan()),
+                    "opposite of ({x:e}, {y:e})"
+                );
+            }
         }
     }
 

@@ -29,7 +29,7 @@ use core::f64::consts::{FRAC_PI_2, TAU};
 
 use crate::fit::{PointBuffer, Quadratic, fit_quadratic_trimmed};
 use crate::follower::{Command, Side};
-use crate::math::{Pose, Vec2, wrap_angle};
+use crate::math::{Pose, Rotation, Vec2, wrap_angle};
 use crate::path::OffsetPath;
 
 /// Parameters of the wall-servoing leader. Units in each field's doc.
@@ -173,6 +173,8 @@ const FRONT_CONE: f64 = 0.2;
 const AHEAD_MARGIN: f64 = 0.2;
 /// The front is clear again when its return is farther than this many `d_w`.
 const CORNER_CLEAR: f64 = 2.0;
+/// Mount directions remembered (the paper's leader has three wall sensors).
+const MOUNT_MEMO: usize = 4;
 
 /// The wall-servoing leader.
 #[derive(Debug, Clone)]
@@ -183,6 +185,12 @@ pub struct WallServo {
     residuals: Vec<f64>,
     /// Origin of the semi-local frame in odometry coordinates.
     frame_origin: Pose,
+    /// The rotation by `−frame_origin.phi` (odometry → frame), kept with the origin: set only
+    /// through [`WallServo::set_frame_origin`].
+    from_odometry: Rotation,
+    /// Body-frame unit vectors of the wall sensors' mounts seen so far, by the bits of their
+    /// angle: `Vec2::from_angle` of a mount angle, which is the same every period.
+    mount_directions: [Option<(u64, Vec2)>; MOUNT_MEMO],
     fit: Option<Quadratic>,
     /// Virtual-vehicle parameter on the current path.
     s: f64,
@@ -206,6 +214,8 @@ impl WallServo {
             points: PointBuffer::new(params.fit_points),
             residuals: Vec::new(),
             frame_origin: initial_odometry,
+            from_odometry: Rotation::new(-initial_odometry.phi),
+            mount_directions: [None; MOUNT_MEMO],
             fit: None,
             s: 0.0,
             mode: ServoMode::Approach,
@@ -262,10 +272,16 @@ impl WallServo {
 
     /// One control period.
     pub fn step(&mut self, input: ServoInput<'_>) -> ServoOutput {
-        let frame_pose = self.frame_origin.relative(input.odometry);
+        // `frame_origin.relative(odometry)` and `frame_pose.transform_point(…)` of each return,
+        // with the rotations computed once (the same bits: see `Rotation`).
+        let origin = self.frame_origin;
+        let p = self.from_odometry.apply(input.odometry.position() - origin.position());
+        let frame_pose = Pose::new(p.x, p.y, wrap_angle(input.odometry.phi - origin.phi));
+        let to_frame = Rotation::new(frame_pose.phi);
         for r in input.returns {
             if r.range.is_finite() && r.mount_angle.is_finite() {
-                self.points.push(frame_pose.transform_point(Vec2::from_angle(r.mount_angle) * r.range));
+                let body = self.mount_direction(r.mount_angle) * r.range;
+                self.points.push(frame_pose.position() + to_frame.apply(body));
             }
         }
         let moved = (input.odometry.position() - self.last_odometry.position()).norm();
@@ -286,7 +302,7 @@ impl WallServo {
         };
         let command = match self.mode {
             ServoMode::Approach | ServoMode::Track | ServoMode::KeepGoing => {
-                self.servo(input, frame_pose, &mut out)
+                self.servo(input, frame_pose, to_frame, &mut out)
             }
             ServoMode::Backtrack => self.backtrack(input, &mut out),
             ServoMode::Turn => self.turn(input, &mut out),
@@ -300,7 +316,14 @@ impl WallServo {
         out
     }
 
-    fn servo(&mut self, input: ServoInput<'_>, mut frame_pose: Pose, out: &mut ServoOutput) -> Command {
+    /// `heading` is the rotation by `frame_pose.phi`.
+    fn servo(
+        &mut self,
+        input: ServoInput<'_>,
+        mut frame_pose: Pose,
+        mut heading: Rotation,
+        out: &mut ServoOutput,
+    ) -> Command {
         let p = self.params;
         let has_return = !input.returns.is_empty();
         if self.mode == ServoMode::KeepGoing {
@@ -334,6 +357,7 @@ impl WallServo {
         if self.fit.is_some() && self.t >= self.next_switch {
             self.switch_frame(input.odometry, frame_pose);
             frame_pose = Pose::new(0.0, 0.0, 0.0);
+            heading = Rotation::new(0.0);
             out.frame_switch = Some(input.odometry);
         } else if has_return && self.step.is_multiple_of(u64::from(p.refit_every.max(1))) {
             let target = self.virtual_vehicle().unwrap_or_else(|| self.lookahead_point(frame_pose));
@@ -350,7 +374,7 @@ impl WallServo {
         }
         match path.eval(self.s) {
             Ok(vv) => {
-                let (command, ds) = virtual_vehicle_law(&p, frame_pose, vv.position, vv.tangent);
+                let (command, ds) = law_with_heading(&p, frame_pose, heading.unit(), vv.position, vv.tangent);
                 // Advance the virtual vehicle unless it would step into a fold.
                 if path.eval(self.s + ds * p.dt).is_ok() {
                     self.s += ds * p.dt;
@@ -391,7 +415,7 @@ impl WallServo {
     fn switch_frame(&mut self, odometry: Pose, frame_pose: Pose) {
         let vv_old = self.virtual_vehicle();
         self.points.change_frame(frame_pose);
-        self.frame_origin = odometry;
+        self.set_frame_origin(odometry);
         let target = match vv_old {
             Some(v) => frame_pose.inverse_transform_point(v),
             None => Vec2::new(self.params.lookahead, 0.0),
@@ -405,6 +429,29 @@ impl WallServo {
         let p = self.params;
         let dt = (p.frame_tau1 - p.frame_tau2 * libm::fabs(a)).clamp(p.frame_min, p.frame_max);
         self.next_switch = self.t + dt;
+    }
+
+    /// Moves the semi-local frame's origin (odometry coordinates), with its rotation.
+    fn set_frame_origin(&mut self, odometry: Pose) {
+        self.frame_origin = odometry;
+        self.from_odometry = Rotation::new(-odometry.phi);
+    }
+
+    /// `Vec2::from_angle(mount_angle)`, remembered for the first [`MOUNT_MEMO`] mounts.
+    fn mount_direction(&mut self, mount_angle: f64) -> Vec2 {
+        let bits = mount_angle.to_bits();
+        for slot in &mut self.mount_directions {
+            match *slot {
+                Some((b, direction)) if b == bits => return direction,
+                Some(_) => {}
+                None => {
+                    let direction = Vec2::from_angle(mount_angle);
+                    *slot = Some((bits, direction));
+                    return direction;
+                }
+            }
+        }
+        Vec2::from_angle(mount_angle)
     }
 
     fn lookahead_point(&self, frame_pose: Pose) -> Vec2 {
@@ -506,7 +553,7 @@ impl WallServo {
     fn resume(&mut self, odometry: Pose, out: &mut ServoOutput) {
         let frame_pose = self.frame_origin.relative(odometry);
         self.points.change_frame(frame_pose);
-        self.frame_origin = odometry;
+        self.set_frame_origin(odometry);
         out.frame_switch = Some(odometry);
         self.fit = None;
         self.mode = if self.refit(Vec2::new(self.params.lookahead, 0.0)) {
@@ -535,8 +582,19 @@ impl WallServo {
 /// `x_T − x_L = (ρ cos Δφ − ℓ, ρ sin Δφ)` and `ẋ_T = v_T (cos(θ_r − φ), sin(θ_r − φ))` in the
 /// body frame gives the two lines. Returns the command and `ṡ`.
 pub fn virtual_vehicle_law(p: &ServoParams, pose: Pose, target: Vec2, tangent: Vec2) -> (Command, f64) {
+    law_with_heading(p, pose, pose.heading(), target, tangent)
+}
+
+/// [`virtual_vehicle_law`] with `heading = pose.heading()` already computed.
+fn law_with_heading(
+    p: &ServoParams,
+    pose: Pose,
+    heading: Vec2,
+    target: Vec2,
+    tangent: Vec2,
+) -> (Command, f64) {
     let ell = p.lookahead;
-    let x_l = pose.position() + pose.heading() * ell;
+    let x_l = pose.position() + heading * ell;
     let rho_l = (target - x_l).norm();
     let v_t = p.speed * libm::exp(-p.slowdown * rho_l);
     let to = target - pose.position();
@@ -625,6 +683,40 @@ mod tests {
             outs.push(out);
         }
         (pose, servo, outs)
+    }
+
+    /// The wall points come out with the bits of `relative` and `transform_point`, for more
+    /// mounts than are remembered and after the frame has moved.
+    #[test]
+    fn wall_points_have_the_bits_of_the_pose_transforms() {
+        // Frames switch every 0.1 s once a fit exists (after 150 points, 25 periods).
+        let p = ServoParams { fit_points: 300, frame_max: 0.1, frame_min: 0.05, ..params() };
+        let mut servo = WallServo::new(p, Pose::new(0.3, -1.7, 0.4));
+        let mounts = [0.0, 0.7, core::f64::consts::FRAC_PI_4, FRAC_PI_2, 1.3, -0.2];
+        let mut switched = false;
+        for k in 0..45 {
+            let odometry =
+                Pose::new(0.3 + 0.05 * f64::from(k), -1.7 + 0.01 * f64::from(k), 0.4 - 0.003 * f64::from(k));
+            let returns: Vec<WallReturn> = mounts
+                .iter()
+                .map(|&m| WallReturn { mount_angle: m, range: 2.0 + m + 0.01 * f64::from(k) })
+                .collect();
+            let frame_pose = servo.frame_origin().relative(odometry);
+            let want: Vec<Vec2> = returns
+                .iter()
+                .map(|r| frame_pose.transform_point(Vec2::from_angle(r.mount_angle) * r.range))
+                .collect();
+            let before = servo.frame_origin();
+            servo.step(ServoInput { odometry, returns: &returns });
+            if servo.frame_origin() == before {
+                let got = &servo.wall_points()[servo.wall_points().len() - want.len()..];
+                let bits = |v: &[Vec2]| v.iter().map(|p| (p.x.to_bits(), p.y.to_bits())).collect::<Vec<_>>();
+                assert_eq!(bits(got), bits(&want), "step {k}");
+            } else {
+                switched = true;
+            }
+        }
+        assert!(switched, "the frame moved during the test");
     }
 
     #[test]

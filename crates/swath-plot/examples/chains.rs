@@ -23,6 +23,9 @@ use swath_sim::chains::{
 const WHEELS: Wheels = Wheels { wheel_base: 0.5, max_wheel_speed: 2.0 };
 /// Smallest value drawn on the log axes (exact zeros are drawn there).
 const FLOOR: f64 = 1e-17;
+/// Pixels of the errors figure: the chart, and below it a legend of one line per series.
+const ERRORS_SIZE: (u32, u32) = (1100, 880);
+const ERRORS_LEGEND_HEIGHT: u32 = 175;
 
 struct Case {
     name: String,
@@ -103,8 +106,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     report(&cases);
     let errors = format!("{stem}-errors");
-    errors_figure(SVGBackend::new(&format!("{errors}.svg"), (1100, 700)).into_drawing_area(), &cases)?;
-    write_png(&format!("{errors}.png"), (1100, 700), |root| errors_figure(root, &cases))?;
+    errors_figure(SVGBackend::new(&format!("{errors}.svg"), ERRORS_SIZE).into_drawing_area(), &cases)?;
+    write_png(&format!("{errors}.png"), ERRORS_SIZE, |root| errors_figure(root, &cases))?;
     let turn = format!("{stem}-turn");
     turn_figure(SVGBackend::new(&format!("{turn}.svg"), (1100, 800)).into_drawing_area(), &cases)?;
     write_png(&format!("{turn}.png"), (1100, 800), |root| turn_figure(root, &cases))?;
@@ -203,7 +206,8 @@ where
         "Peak formation error against robot index over 40 s: straight leader, robot 2 perturbed",
         ("sans-serif", 22),
     )?;
-    let mut chart = ChartBuilder::on(&root)
+    let (plot, legend) = root.split_vertically(root.dim_in_pixel().1 - ERRORS_LEGEND_HEIGHT);
+    let mut chart = ChartBuilder::on(&plot)
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(80)
@@ -253,23 +257,24 @@ where
     ];
     for (name, f, color, label) in styles {
         if let Some(c) = pick(name) {
-            let peaks: &[FollowerPeaks] = &c.peaks;
-            lines.push((peaks, f, color, format!("{label}{}", until(c))));
+            // Past the robot whose command overflowed, the chain's numbers mean nothing: the
+            // line stops at the last robot before it.
+            let end = c.diverged.map_or(c.peaks.len(), |d| c.peaks.partition_point(|p| p.robot < d.robot));
+            lines.push((&c.peaks[..end], f, color, format!("{label}{}", until(c))));
         }
     }
+    let mut entries = Vec::new();
     for (peaks, f, color, label) in lines {
-        chart
-            .draw_series(LineSeries::new(series(peaks, f), color.stroke_width(2)))?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(2)));
+        chart.draw_series(LineSeries::new(series(peaks, f), color.stroke_width(2)))?;
+        entries.push((color, label));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::MiddleLeft)
-        .label_font(("sans-serif", 16))
-        .border_style(BLACK)
-        .background_style(WHITE)
-        .draw()?;
+    // The legend goes under the chart: every part of the chart has a curve that matters.
+    let x0 = 100;
+    for (k, (color, label)) in entries.into_iter().enumerate() {
+        let y = 12 + 26 * k as i32;
+        legend.draw(&PathElement::new(vec![(x0, y), (x0 + 32, y)], color.stroke_width(3)))?;
+        legend.draw(&Text::new(label, (x0 + 44, y), ("sans-serif", 16)))?;
+    }
     root.present()?;
     Ok(())
 }

@@ -239,10 +239,16 @@ where
     chart.draw_series(LineSeries::new(overlap.clone(), TWICE.stroke_width(theme.line() + 1)))?;
     chart.draw_series(overlap.iter().skip(1).map(|&p| Circle::new(p, theme.px(4.0), TWICE.filled())))?;
     let font = theme.caption_font();
+    // A label above its point; below it when the previous label is closer than an eighth of
+    // the time axis (short passes would print over each other).
+    let mut last: Option<(f64, bool)> = None;
     for p in progress.iter().filter(|p| p.segment != "end" && p.segment != "done") {
+        let below = last.is_some_and(|(t, below)| !below && p.t - t < t_end / 8.0);
+        last = Some((p.t, below));
+        let y = if below { 100.0 * p.covered - 6.0 } else { (100.0 * p.covered + 4.0).min(97.0) };
         chart.draw_series(std::iter::once(Text::new(
             format!("{} {:.1} %", p.segment, 100.0 * p.covered),
-            (p.t, (100.0 * p.covered + 4.0).min(97.0)),
+            (p.t, y),
             font.clone().into_text_style(&chart_area),
         )))?;
     }

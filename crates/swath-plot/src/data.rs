@@ -5,9 +5,9 @@ use std::path::Path;
 use swath_sim::scenario::{LeaderMode, Scenario};
 use swath_sim::wall::{Wall, WallShape};
 
-use crate::csv::CsvReader;
 use crate::decimate::{Decimator, PathDecimator};
 use crate::error::{CsvErrorKind, PlotError};
+use swath_sim::csv_reader::CsvReader;
 
 /// Points kept per curve at most (a curve is one robot's path or one error signal).
 pub const MAX_POINTS_PER_CURVE: usize = 5000;
@@ -229,7 +229,7 @@ fn read_trajectory(path: &Path, data: &mut RunData) -> Result<(), PlotError> {
     let mut csv = CsvReader::open(path, &TRAJECTORY_HEADER)?;
     let mut paths = vec![PathDecimator::new(per_curve(data.robots)); data.robots];
     let mut next_snapshot = 0.0;
-    while let Some(rec) = csv.next_record(&TRAJECTORY_HEADER)? {
+    while let Some(rec) = csv.next_record(&TRAJECTORY_HEADER, false)? {
         let t = rec.number(0)?;
         let robot = rec.robot(1, data.robots)?;
         let pose = Pose { x: rec.number(2)?, y: rec.number(3)?, phi: rec.number(4)? };
@@ -265,14 +265,14 @@ fn read_errors(path: &Path, data: &mut RunData) -> Result<(), PlotError> {
     let followers = data.robots - 1;
     let d = Decimator::new(per_curve(3 * followers));
     let mut curves = vec![[d.clone(), d.clone(), d]; followers];
-    while let Some(rec) = csv.next_record(&ERRORS_HEADER)? {
+    while let Some(rec) = csv.next_record(&ERRORS_HEADER, false)? {
         let t = rec.number(0)?;
         let robot = rec.robot(1, data.robots)?;
         let values = [rec.optional(2)?, rec.optional(3)?, rec.optional(4)?];
         rec.optional(5)?;
         if robot == 1 {
             if let Some(i) = values.iter().position(Option::is_some) {
-                return Err(rec.error(2 + i, CsvErrorKind::NotEmpty));
+                return Err(rec.error(2 + i, CsvErrorKind::NotEmpty).into());
             }
             continue;
         }
@@ -298,7 +298,7 @@ fn read_errors(path: &Path, data: &mut RunData) -> Result<(), PlotError> {
 
 fn read_frames(path: &Path, data: &mut RunData) -> Result<(), PlotError> {
     let mut csv = CsvReader::open(path, &FRAMES_HEADER)?;
-    while let Some(rec) = csv.next_record(&FRAMES_HEADER)? {
+    while let Some(rec) = csv.next_record(&FRAMES_HEADER, false)? {
         rec.number(0)?;
         let pose = Pose { x: rec.number(1)?, y: rec.number(2)?, phi: rec.number(3)? };
         if data.frame_count.is_multiple_of(data.frame_stride) {

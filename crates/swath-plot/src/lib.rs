@@ -36,7 +36,6 @@
 #![warn(missing_docs)]
 
 mod coverage_map;
-mod csv;
 mod data;
 mod decimate;
 mod draw;
@@ -54,10 +53,10 @@ use std::sync::OnceLock;
 
 use plotters::prelude::{IntoDrawingArea, SVGBackend};
 
-pub use csv::{MAX_LINE as MAX_CSV_LINE, MAX_VALUE as MAX_CSV_VALUE};
 pub use data::{MAX_FRAMES, MAX_POINTS_PER_CURVE};
 pub use error::{CsvErrorKind, PlotError};
 pub use figures::Figure;
+pub use swath_sim::csv_reader::{MAX_LINE as MAX_CSV_LINE, MAX_VALUE as MAX_CSV_VALUE};
 
 /// The embedded font (DejaVu Sans 2.37, see `fonts/LICENSE-DejaVu.txt`).
 static FONT: &[u8] = include_bytes!("../../../fonts/DejaVuSans.ttf");

@@ -33,8 +33,8 @@ use swath_sim::scenario::Scenario;
 use swath_sim::sim::{Observer, StepView};
 use swath_sim::wall::{Wall, WallShape};
 
-use crate::csv::CsvReader;
 use crate::error::PlotError;
+use swath_sim::csv_reader::CsvReader;
 
 const TRAJECTORY_HEADER: [&str; 7] = ["t", "robot", "x", "y", "phi", "v", "omega"];
 const ERRORS_HEADER: [&str; 6] = ["t", "robot", "d_err", "beta_err", "gamma", "wall_err"];
@@ -62,7 +62,7 @@ impl Track {
         let path = dir.join("trajectory.csv");
         let mut csv = CsvReader::open(&path, &TRAJECTORY_HEADER)?;
         let mut leader = HashMap::new();
-        while let Some(rec) = csv.next_record(&TRAJECTORY_HEADER)? {
+        while let Some(rec) = csv.next_record(&TRAJECTORY_HEADER, false)? {
             let t = rec.number(0)?;
             if rec.robot(1, robots)? == 1 {
                 leader.insert(t.to_bits(), Vec2::new(rec.number(2)?, rec.number(3)?));
@@ -74,7 +74,7 @@ impl Track {
         let mut track = Track { followers: vec![Vec::new(); followers], ..Track::default() };
         let mut row = vec![[0.0; 3]; followers];
         let mut row_t = None;
-        while let Some(rec) = csv.next_record(&ERRORS_HEADER)? {
+        while let Some(rec) = csv.next_record(&ERRORS_HEADER, false)? {
             let t = rec.number(0)?;
             let robot = rec.robot(1, robots)?;
             if robot == 1 {

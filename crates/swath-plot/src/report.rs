@@ -9,6 +9,8 @@
 
 use std::fmt::Write as _;
 
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD;
 use serde_json::Value;
 
 use crate::figures::Figure;
@@ -437,7 +439,7 @@ fn figure(h: &mut String, case: &CaseReport<'_>, f: &FigureEntry) {
         h,
         "<figure>\n<img src=\"data:image/png;base64,{}\" alt=\"{} of {}\"/>\n<figcaption>\
          <strong>Fig. {}</strong> ({}; <a href=\"{}\">SVG</a>).</figcaption>\n</figure>",
-        base64(&f.png),
+        STANDARD.encode(&f.png),
         figure_name(f.figure),
         esc(case.scenario),
         f.number,
@@ -624,24 +626,6 @@ fn esc(s: &str) -> String {
     out
 }
 
-/// Standard base64 (RFC 4648) with padding.
-pub fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(char::from(ALPHABET[(n >> (18 - 6 * k)) as usize & 63]));
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -658,22 +642,6 @@ mod tests {
         assert_eq!(format_number(0.0), "0");
         assert_eq!(format_number(-0.0004), "-4e-4");
         assert_eq!(format_number(123456.7), "1.23e5");
-    }
-
-    /// RFC 4648 §10 test vectors.
-    #[test]
-    fn base64_vectors() {
-        for (i, o) in [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foob", "Zm9vYg=="),
-            ("fooba", "Zm9vYmE="),
-            ("foobar", "Zm9vYmFy"),
-        ] {
-            assert_eq!(base64(i.as_bytes()), o);
-        }
     }
 
     #[test]

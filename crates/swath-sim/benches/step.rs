@@ -5,8 +5,11 @@
 //! - `paper_convex_one_step`: one control period of paper-convex (leader's three ray casts,
 //!   servo, two followers, ground truth, moves), mid-run.
 //! - `w3_chain_one_step`: one period of a W3 chain (scripted leader and 9 followers, no rays).
-//! - `w2_formation_one_step`: one period of a W2 formation (10 robots, 8 rays each, a
-//!   1 200-segment wall).
+//! - `w2_crowd_one_step/1_thread`, `…/2_threads`: one period of W2's crowd (100 formations of
+//!   10 robots, 8 rays each seeing the wall and every robot, one 1 200-segment wall).
+//! - `body_index/*`: which bodies each of W2's 1 000 robots can reach with its ring (range 12),
+//!   from W2's crowd after 1 s: a scan of every body (`brute_force`) against a [`BodyGrid`]
+//!   rebuilt and queried with cells of half, one and two ring reaches (the crowd uses one).
 //! - `follower_law`: the follower law of paper eq. (9) alone.
 
 use std::hint::black_box;
@@ -14,8 +17,11 @@ use std::time::Duration;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use swath_core::follower::{FollowerGains, FollowerLaw, PredecessorMessage, RelativeMeasurement, Side};
-use swath_sim::bench::{paper_convex, w2_formation, w3_chain};
+use swath_core::math::Vec2;
+use swath_sim::bench::{paper_convex, w2_crowd, w3_chain};
+use swath_sim::crowd::Crowd;
 use swath_sim::scenario::Scenario;
+use swath_sim::sensing::BodyGrid;
 use swath_sim::sim::Simulation;
 
 /// A simulation of `scenario` advanced by `warm_up` steps (past the start-up transient).
@@ -40,6 +46,51 @@ fn one_step(c: &mut Criterion, name: &str, make: impl Fn() -> Simulation) {
     });
 }
 
+/// A crowd advanced by `warm_up` steps.
+fn started_crowd(mut crowd: Crowd, warm_up: u64) -> Crowd {
+    for _ in 0..warm_up {
+        crowd.step(&mut ()).expect("benchmark step");
+    }
+    crowd
+}
+
+/// The bodies within `reach` of each robot, for every robot of W2's crowd after 1 s: by
+/// scanning every body, and through a grid (rebuilt inside the clock) of each cell size.
+fn body_index(c: &mut Criterion) {
+    let crowd = started_crowd(w2_crowd(100, 1_000).expect("W2 crowd builds"), 100);
+    let bodies: Vec<(Vec2, f64)> = crowd.bodies().to_vec();
+    let reach = 12.0;
+    let mut group = c.benchmark_group("body_index");
+    group.bench_function("brute_force", |b| {
+        b.iter(|| {
+            let mut found = 0usize;
+            for &(p, _) in &bodies {
+                for &(q, r) in &bodies {
+                    let d = q - p;
+                    found += usize::from(d.dot(d) <= (reach + r) * (reach + r));
+                }
+            }
+            black_box(found)
+        })
+    });
+    for (name, cell) in
+        [("grid_half_reach", 0.5 * reach), ("grid_reach", reach), ("grid_twice_reach", 2.0 * reach)]
+    {
+        let mut grid = BodyGrid::new();
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                grid.rebuild(&bodies, cell);
+                let mut found = 0usize;
+                for &(p, _) in &bodies {
+                    grid.for_each_near(&bodies, p, reach, |_| found += 1);
+                }
+                black_box(found)
+            })
+        });
+    }
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
     c.bench_function("w1_paper_convex_1000_steps", |b| {
         b.iter_batched(
@@ -51,7 +102,21 @@ fn benches(c: &mut Criterion) {
     // Long runs, so that a fresh simulation (and its transient) is rarely needed.
     one_step(c, "paper_convex_one_step", || started(paper_convex(1_000_000).expect("loads"), 3_000));
     one_step(c, "w3_chain_one_step", || started(w3_chain(1, 1_000_000).expect("loads"), 100));
-    one_step(c, "w2_formation_one_step", || started(w2_formation(0, 1_000_000).expect("loads"), 100));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+        let name = format!("w2_crowd_one_step/{threads}_thread{}", if threads == 1 { "" } else { "s" });
+        let make = || started_crowd(w2_crowd(100, 1_000_000).expect("W2 crowd builds"), 100);
+        let mut crowd = make();
+        c.bench_function(&name, |b| {
+            b.iter(|| {
+                if crowd.is_done() {
+                    crowd = make();
+                }
+                pool.install(|| crowd.step(&mut ())).expect("benchmark step");
+            })
+        });
+    }
+    body_index(c);
 
     let law =
         FollowerLaw { spacing: 4.0, side: Side::Right, gains: FollowerGains { a: 2.0, b: 1.0, c: 2.0 } };

@@ -3,10 +3,11 @@
 //!
 //! - [`Workload::W1`], the paper case: the built-in `paper-convex` with its sensing, no
 //!   recording, one thread.
-//! - [`Workload::W2`], a crowd: 100 formations of 10 along a closed wall of 1 200 segments,
-//!   every robot casting an 8-ray ring that sees the wall and robots. **Not yet the real W2**:
-//!   a [`Simulation`] holds one formation, and its rays see only the robots of that formation,
-//!   so W2 is run here as 100 independent simulations of the same wall (see [`w2_formation`]).
+//! - [`Workload::W2`], a crowd: 1 000 robots as 100 formations of 10 in one [`Crowd`] along a
+//!   closed wall of 1 200 segments (one wall, one BVH), every robot casting an 8-ray ring that
+//!   sees the wall and every robot of every formation (through a [`BodyGrid`](crate::sensing::BodyGrid)
+//!   rebuilt each period); formations sensed, controlled and moved in parallel ([`w2_crowd`]).
+//!   [`run_recording`] runs it recording every 100th step to a folder (the memory figure).
 //! - [`Workload::W3`], the formation law only: 10⁴ robots as 1 000 independent chains of 10
 //!   behind scripted leaders (straight and turning), ideal relative sensing, no rays.
 //! - [`Workload::W4`], a batch: 1 000 independent runs of `paper-convex`, 150 s each.
@@ -14,7 +15,8 @@
 //! All at the scenarios' dt = 0.01 s. [`run`] measures one workload at a [`Size`] on a number
 //! of threads and returns a [`Figure`]: robot-steps (or runs) and wall-clock time, with a
 //! [`Figure::digest`] of the final state that is the same whatever the thread count (every
-//! simulation is independent and deterministic, and results are combined in a fixed order).
+//! simulation, and every formation of W2's crowd, is deterministic and reads nothing another
+//! one writes in the same phase, and results are combined in a fixed order).
 //!
 //! ```
 //! use swath_sim::bench::{Workload, run};
@@ -29,13 +31,16 @@
 
 use core::f64::consts::FRAC_PI_4;
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::crowd::{Crowd, CrowdError};
+use crate::record::{CsvRecorder, RunOptions};
 use crate::scenario::{Scenario, ScenarioError, load, load_text};
-use crate::sim::{SimError, Simulation};
+use crate::sim::{Observer, SimError, Simulation};
 
 /// Why a workload could not be measured.
 #[derive(Debug, thiserror::Error)]
@@ -63,6 +68,23 @@ pub enum BenchError {
         /// What is wrong.
         problem: &'static str,
     },
+    /// W2's crowd could not be built.
+    #[error("benchmark crowd: {0}")]
+    Crowd(#[from] CrowdError),
+    /// Only W2 records ([`run_recording`]).
+    #[error("{workload}: only W2 records (every 100th step)")]
+    NoRecording {
+        /// The workload's name.
+        workload: &'static str,
+    },
+    /// A recording could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
 }
 
 /// One of the issue's workloads.
@@ -70,7 +92,8 @@ pub enum BenchError {
 pub enum Workload {
     /// The paper case (`paper-convex`), single thread.
     W1,
-    /// A crowd along a long closed wall, 8-ray rings (as independent formations, for now).
+    /// A crowd along a long closed wall: 100 formations in one world, 8-ray rings that see
+    /// every robot.
     W2,
     /// The formation law only: many chains behind scripted leaders.
     W3,
@@ -83,7 +106,8 @@ pub enum Workload {
 pub struct Size {
     /// Control steps of each simulation.
     pub steps: u64,
-    /// Independent simulations: formations (W2), chains (W3) or runs (W4); 1 for W1.
+    /// Simulations: formations of the one crowd (W2), independent chains (W3) or runs (W4); 1
+    /// for W1.
     pub count: usize,
 }
 
@@ -111,7 +135,7 @@ impl Workload {
         match self {
             Workload::W1 => "paper-convex, its sensing, no recording, no coverage raster",
             Workload::W2 => {
-                "formations of 10 on a 1200-segment closed wall, 8-ray rings (independent formations: not yet the real W2)"
+                "one crowd: formations of 10 on a shared 1200-segment closed wall, 8-ray rings seeing the wall and every robot"
             }
             Workload::W3 => "chains of 10 behind scripted leaders, ideal relative sensing, no rays",
             Workload::W4 => "independent paper-convex runs",
@@ -169,7 +193,7 @@ pub struct Figure {
     pub workload: Workload,
     /// Threads it ran on (1 for W1 whatever was asked).
     pub threads: usize,
-    /// Independent simulations run.
+    /// Simulations run: W2's formations (all in one crowd), W3's chains, W4's runs; 1 for W1.
     pub simulations: usize,
     /// Robots in all the simulations together.
     pub robots: usize,
@@ -217,7 +241,7 @@ pub fn run(workload: Workload, size: Size, threads: usize) -> Result<Figure, Ben
                     problem: "at most 100 formations fit on its wall",
                 });
             }
-            many(workload, size, threads, w2_formation)
+            w2(size, threads, None)
         }
         Workload::W3 => many(workload, size, threads, w3_chain),
         Workload::W4 => w4(size, threads),
@@ -288,17 +312,45 @@ initial_offsets = [[0.3, -0.2, 0.1]]
     Ok(load_text(&text, &[NO_COVERAGE.to_owned()], None)?.0)
 }
 
+/// [`run`] of W2, recording every 100th step into the folder `dir` (created if missing):
+/// `trajectory.csv`, `errors.csv`, `frames.csv` and `events.csv` of every robot of the crowd,
+/// robots numbered through the world (see [`crate::crowd`]). The recording is inside the
+/// measured time. Other workloads do not record ([`BenchError::NoRecording`]).
+pub fn run_recording(
+    workload: Workload,
+    size: Size,
+    threads: usize,
+    dir: &Path,
+) -> Result<Figure, BenchError> {
+    if workload != Workload::W2 {
+        return Err(BenchError::NoRecording { workload: workload.name() });
+    }
+    if size.steps == 0 || size.count == 0 || size.count > W2_MAX_FORMATIONS {
+        return run(workload, size, threads);
+    }
+    w2(size, threads, Some(dir))
+}
+
+/// W2's crowd: formations `0..count` of [`w2_formation`] (at most [`W2_MAX_FORMATIONS`]) in
+/// one world, `steps` control steps.
+pub fn w2_crowd(count: usize, steps: u64) -> Result<Crowd, BenchError> {
+    let formations = (0..count).map(|k| w2_formation(k, steps)).collect::<Result<Vec<_>, _>>()?;
+    Ok(Crowd::new(formations)?)
+}
+
 /// Formation `k` of W2 (of at most [`W2_MAX_FORMATIONS`]): a closed polyline of
 /// [`W2_WALL_SEGMENTS`] segments with its vertices on a circle of radius [`W2_WALL_RADIUS`]
 /// about the origin; the leader servoes it from outside at d_w = 5, counter-clockwise (wall on
 /// its left), starting on its path at angle `2πk/100`, with paper-convex's servo settings; 9
 /// followers on its right at spacing 2. Every robot has an ideal 8-ray ring (rays every π/4
 /// from the heading, range 12) that sees the wall and robots, and the followers take their
-/// `(d, β)` and `α` from it (`relative.mode = "ring"`).
+/// `(d, β)` and `α` from it (`relative.mode = "ring"`). Seed 0 for all (a crowd shares its
+/// seed; the ideal sensing draws nothing anyway); `record_every = 100`.
 ///
-/// Not yet the real W2: each formation is its own simulation with its own copy of the wall, and
-/// its rays see only its own robots (formations 12.9 apart would barely see each other anyway,
-/// but the cost of testing rays against 1 000 bodies is what W2 is meant to measure).
+/// Leaders 12.9 apart along the path and followers abreast put the nearest robots of two
+/// formations about 12.9 apart: just beyond the rings' range, so every ray is tested against
+/// the bodies near it and the formations hold as they would alone (a test checks that, byte
+/// for byte), which keeps the workload a working crowd rather than a pile-up.
 pub fn w2_formation(k: usize, steps: u64) -> Result<Scenario, BenchError> {
     let dt = 0.01;
     let duration = steps as f64 * dt;
@@ -320,7 +372,7 @@ pub fn w2_formation(k: usize, steps: u64) -> Result<Scenario, BenchError> {
 name = "w2-formation-{k}"
 duration = {duration:?}
 dt = {dt:?}
-seed = {k}
+seed = 0
 record_every = 100
 [wall]
 shape = "polyline"
@@ -386,13 +438,28 @@ impl Fnv {
 
     /// The final state of `sim`: every robot's pose and applied command, and its metrics.
     fn simulation(&mut self, sim: &Simulation) {
-        for r in sim.robots() {
+        self.robots(sim.robots());
+        // Metrics serialise to JSON without fail (plain numbers and strings).
+        self.bytes(serde_json::to_string(&sim.metrics()).unwrap_or_default().as_bytes());
+    }
+
+    fn robots(&mut self, robots: &[crate::sim::RobotRow]) {
+        for r in robots {
             for x in [r.pose.x, r.pose.y, r.pose.phi, r.command.v, r.command.omega] {
                 self.f64(x);
             }
         }
-        // Metrics serialise to JSON without fail (plain numbers and strings).
-        self.bytes(serde_json::to_string(&sim.metrics()).unwrap_or_default().as_bytes());
+    }
+
+    /// The final state of a crowd: each formation as [`Fnv::simulation`] hashes one, in order,
+    /// then the crowd's metrics (contacts across formations).
+    fn crowd(&mut self, crowd: &Crowd) {
+        let metrics = crowd.metrics();
+        for (k, m) in metrics.formations.iter().enumerate() {
+            self.robots(crowd.formation_robots(k).unwrap_or_default());
+            self.bytes(serde_json::to_string(m).unwrap_or_default().as_bytes());
+        }
+        self.bytes(&metrics.cross_formation_collisions.to_le_bytes());
     }
 }
 
@@ -427,7 +494,58 @@ fn w1(steps: u64) -> Result<Figure, BenchError> {
     })
 }
 
-/// W2 and W3: `size.count` simulations built by `build(k, steps)` (not timed), then all stepped
+/// W2: the crowd of `size.count` formations built (not timed), then stepped to the end on a pool
+/// of `threads` threads (timed), recording into `record` if given.
+fn w2(size: Size, threads: usize, record: Option<&Path>) -> Result<Figure, BenchError> {
+    let start = Instant::now();
+    let mut crowd = w2_crowd(size.count, size.steps)?;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| BenchError::Io { path, source }
+    };
+    let mut recorder = match record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
+            let every = crowd.scenario(0).map_or(1, |s| s.record_every);
+            Some(CsvRecorder::create(dir, every, RunOptions::default()).map_err(io(dir))?)
+        }
+        None => None,
+    };
+    let setup_seconds = start.elapsed().as_secs_f64();
+    let threads = threads.max(1);
+    let pool = pool(threads)?;
+    let start = Instant::now();
+    pool.install(|| {
+        let observer: &mut dyn Observer = match &mut recorder {
+            Some(r) => r,
+            None => &mut (),
+        };
+        while !crowd.is_done() {
+            crowd.step(observer)?;
+        }
+        Ok::<(), SimError>(())
+    })?;
+    if let (Some(r), Some(dir)) = (recorder, record) {
+        r.finish().map_err(io(dir))?;
+    }
+    let wall_seconds = start.elapsed().as_secs_f64();
+    let mut digest = Fnv::new();
+    digest.crowd(&crowd);
+    let robots = crowd.robot_count();
+    Ok(Figure {
+        workload: Workload::W2,
+        threads,
+        simulations: size.count,
+        robots,
+        steps: size.steps,
+        robot_steps: robots as u64 * size.steps,
+        setup_seconds,
+        wall_seconds,
+        digest: digest.0,
+    })
+}
+
+/// W3: `size.count` simulations built by `build(k, steps)` (not timed), then all stepped
 /// to the end (timed), in parallel over simulations when `threads > 1`.
 fn many(
     workload: Workload,
@@ -555,6 +673,23 @@ mod tests {
         let m = sim.metrics();
         assert_eq!((m.robot_collisions, m.wall_collisions), (0, 0));
         assert!(m.followers.iter().all(|f| f.d_err.max < 1.0), "{:?}", m.followers);
+    }
+
+    /// W2 recording every 100th step: one header and 10 robots × 4 formations × 3 recorded
+    /// steps (0, 100, 200) of rows, and the same digest as without recording.
+    #[test]
+    fn w2_records_every_100th_step_without_changing_results() {
+        let dir = tempfile::tempdir().unwrap();
+        let size = Size { steps: 250, count: 4 };
+        let recorded = run_recording(Workload::W2, size, 2, dir.path()).unwrap();
+        assert_eq!(recorded.digest, run(Workload::W2, size, 1).unwrap().digest);
+        let trajectory = std::fs::read_to_string(dir.path().join("trajectory.csv")).unwrap();
+        assert_eq!(trajectory.lines().count(), 1 + 40 * 3);
+        assert!(trajectory.lines().last().unwrap().starts_with("2.0,40,"), "robots numbered 1 … 40");
+        assert!(matches!(
+            run_recording(Workload::W3, size, 1, dir.path()),
+            Err(BenchError::NoRecording { workload: "W3" })
+        ));
     }
 
     #[test]

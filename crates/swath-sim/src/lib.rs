@@ -8,6 +8,8 @@
 //! - [`motion::Integration`]: the motion model (the exact arc; forward Euler for reproductions).
 //! - [`sim::Simulation`]: the time loop (world → sensors → controllers → limits → exact arc),
 //!   observed through the [`sim::Observer`] trait.
+//! - [`crowd::Crowd`]: many formations in one world sharing one wall, whose rays see every
+//!   robot, stepped in phases in parallel.
 //! - [`bench`](mod@bench) and [`chains`]: the workloads and the long-chain study of issue 5.
 //! - [`metrics`] and [`record`]: ground-truth metrics and the streaming, atomic run folder.
 //!
@@ -27,6 +29,8 @@ pub mod actuators;
 pub mod bench;
 pub mod chains;
 pub mod coverage;
+pub mod crowd;
+pub mod csv_reader;
 pub mod metrics;
 pub mod mission;
 pub mod motion;

@@ -11,19 +11,32 @@
 //! sensors' rays (same mounts, range limits and noise model as its real ring) against the
 //! recorded points, **from its own odometry pose** — so the two robots' drifts both enter.
 //!
-//! A lap ends when the leader's odometry heading has turned a full turn since the lap began.
-//! The next lap would put `R_n` a further `n·L` inward; an inward offset folds once it exceeds
-//! the boundary's smallest radius of curvature (`b²/a` for an ellipse), so the leader estimates
-//! the smallest radius of curvature of the last lap's inner track (circumradius of point
-//! triples one swath apart) and, when the next lap's `n·L` would exceed it, switches to passes.
-//! A later lap (only with `mission.max_laps` > 1; default 1) makes a quarter turn toward the
-//! followers and servoes the last lap's inner track at `L − overlap`. **This transition is not
-//! reliable**: on a circle it ends outside the track and the leader servoes it from the wrong
-//! side (docs/coverage.md).
+//! A lap ends back where it began, its odometry heading a full turn on. The next lap would put
+//! `R_n` a further `n·L − overlap` inward; an inward offset folds once it exceeds the
+//! boundary's smallest radius of curvature (`b²/a` for an ellipse), so the leader estimates the
+//! smallest radius of curvature of the last lap's inner track (circumradius of point triples
+//! one swath apart) and switches to passes when the next lap's offset would exceed it, or when
+//! twice the offset would not fit across the core (its narrowest chord along the track's inward
+//! normals), or after `mission.max_laps` laps (by default the fold test alone decides).
+//! `mission.fold_test = "width"` keeps only the width test, for polygonal fields, whose corners
+//! have radius 0 while inward offsets of their straight sides only shrink. Otherwise it **steps in**:
+//! an arc toward the followers of radius `(n − ½)·L` (the innermost robot still moving
+//! forward), at most a quarter turn, then straight on, until its odometry position is
+//! `L − overlap` inside the last lap's inner track (a closed polygon, the leader's own map);
+//! the servo then takes the track over. (A fixed quarter turn, as before, ends outside the
+//! track on a curved field: forward along the tangent is outward of the curve.) The new lap
+//! begins, and `R_n`'s new track with it, once the leader has settled on the track (a swath
+//! travelled and within `L/10` of its distance), so that the lap closes on itself.
+//!
+//! When the laps stop and the core's median width across is less than two tools (less than a
+//! tool left between the inner robot's swaths), the mission ends: no pass is worth such a sliver.
 //!
 //! **Passes.** The remaining core (inside the last lap's inner track) is swept back and forth.
 //! A quarter turn toward the followers (radius `(n − ½)·L`) points the formation along the
-//! core; pass 1 servoes the part of the lap's inner track ahead of the leader on its wall side;
+//! core; pass 1 servoes the part of the lap's inner track ahead of the leader on its wall side
+//! (when there is none, the core being narrow against the turn — field-ellipse with four or
+//! five robots — the leader steps in as for a lap, then turns back to the quarter turn's
+//! heading, away from the followers);
 //! at its end the formation makes a U-turn toward the uncovered side. The formation keeps its side (followers stay on the same
 //! side of the leader), so passes alternate: a *near* pass has the leader next to the previous
 //! swath (it servoes the previous pass's outermost track, the leader's own, with the track on
@@ -32,11 +45,13 @@
 //! lies at `L` from the leader, within its sensors' reach), with the track on the other side.
 //! A U-turn after a near pass turns toward the followers with radius `(n − ½)·L − overlap/2`; after a
 //! far pass away from them with radius `(L − overlap)/2`, slowed so the outermost robot keeps
-//! the servo speed. A pass ends when the point one swath ahead of the formation's middle leaves
-//! the core (the last lap's inner track, a closed polygon) or the servo loses the virtual wall.
-//! After each pass the leader estimates, by casting from the edge of its new swath across the
-//! core, how much uncovered depth another pass would find; it stops (mission done) when the
-//! mean depth is below half a swath, where a pass would add more overlap than coverage.
+//! the servo speed. A pass ends when the point a tool width ahead of the formation's middle
+//! leaves the core (the last lap's inner track, a closed polygon), once it has been in it (or
+//! two swaths on), or when the servo loses the virtual wall. After each pass the leader
+//! estimates, by casting from the edge of its new swath across the core, how much uncovered
+//! depth another pass would find; it stops (mission done) when the mean depth is below half a
+//! swath, where a pass would add more overlap than coverage, or when the pass was shorter than
+//! two swaths (as long as the U-turns round it).
 
 use std::collections::VecDeque;
 
@@ -47,12 +62,14 @@ use swath_core::math::{Pose, Vec2, wrap_angle};
 use swath_core::servo::ServoParams;
 
 use crate::rng::{Device, Rng, stream};
-use crate::scenario::{MissionSpec, Scenario};
+use crate::scenario::{FoldTest, MissionSpec, Scenario};
 use crate::sensing::{LinkParams, Odometry};
 use crate::wall::{Wall, WallShape};
 
 /// Spacing of recorded track points, length unit.
 pub const TRACK_SPACING: f64 = 0.5;
+/// Longest step in toward the next lap, in swaths, before the core is deemed too narrow for it.
+const STEP_IN_LIMIT: f64 = 2.0;
 /// Most points kept per track (bounded memory on any field).
 const MAX_TRACK_POINTS: usize = 200_000;
 
@@ -80,8 +97,16 @@ enum Phase {
         speed: f64,
         angle: f64,
         next_far: bool,
-        /// A lap follows instead of a pass.
-        then_lap: bool,
+    },
+    /// Into the next lap, or into the core when the quarter turn left pass 1 no track to servo:
+    /// an arc toward the followers (`sign`, +1 left) of `radius`, at most a quarter turn, then
+    /// straight, until the leader is `L − overlap` inside the last lap's inner track.
+    StepIn {
+        sign: f64,
+        radius: f64,
+        speed: f64,
+        /// Pass 1 follows instead of a lap (after a turn back to the quarter turn's heading).
+        into_core: bool,
     },
     Done,
 }
@@ -130,6 +155,17 @@ pub struct Mission {
     next_wall: Option<(Vec<Vec2>, bool)>,
     /// The servo declared the wall lost last period.
     lost: bool,
+    /// The leader has stepped into the core once, for pass 1.
+    stepped_in: bool,
+    /// The pass's probe (a tool ahead of the formation's middle) has been inside the core.
+    probe_was_inside: bool,
+    /// Where the lap under way began (odometry position, unwrapped heading): lap 1 where the
+    /// leader starts, a later lap where the leader has settled on the inner track after the
+    /// step in. `None` while it settles.
+    home: Option<(Vec2, f64)>,
+    /// Length travelled in this segment, length unit.
+    travelled: f64,
+    last_position: Option<Vec2>,
 }
 
 impl Mission {
@@ -167,6 +203,11 @@ impl Mission {
             events: Vec::new(),
             next_wall: None,
             lost: false,
+            stepped_in: false,
+            probe_was_inside: false,
+            home: None,
+            travelled: 0.0,
+            last_position: None,
         }
     }
 
@@ -224,20 +265,54 @@ impl Mission {
             self.heading += wrap_angle(est.phi - last);
         }
         self.last_phi = Some(est.phi);
+        if let Some(q) = self.last_position {
+            self.travelled += (est.position() - q).norm();
+        }
+        self.last_position = Some(est.position());
         push_spaced(&mut self.own, est.position());
         let sign = self.lap_wall_sign();
         match self.phase {
             Phase::Lap => {
+                if self.home.is_none() && self.settled(est) {
+                    // R_n's track of this lap starts here too, so that it closes on itself.
+                    self.home = Some((est.position(), self.heading));
+                    self.received.clear();
+                }
                 // The lap's wall on the right (sign −1) means the field is on the left: the
-                // heading grows by a full turn per lap.
-                // A lap ends back where it began, a full turn later.
-                let home =
-                    self.own.first().is_some_and(|p| (est.position() - *p).norm() <= 0.5 * self.swath());
-                if -sign * (self.heading - self.segment_heading) >= TAU && home {
+                // heading grows by a full turn per lap. A lap ends back where it began, a full
+                // turn later.
+                if let Some((at, heading)) = self.home
+                    && -sign * (self.heading - heading) >= TAU
+                    && (est.position() - at).norm() <= 0.5 * self.swath()
+                {
                     self.end_lap();
                     return self.plan_after_change();
                 }
                 if self.laps == 0 { Plan::ServoReal } else { Plan::ServoVirtual }
+            }
+            Phase::StepIn { sign: turn_sign, radius, speed, into_core } => {
+                let p = est.position();
+                let depth = self.core.as_ref().filter(|c| c.contains(p) == Some(true)).map(|c| c.distance(p));
+                if depth.is_some_and(|d| d >= self.spacing - self.spec.overlap) {
+                    if into_core {
+                        // Back to the quarter turn's heading, so that pass 1's track is on the
+                        // leader's wall side, within its sensors' reach: a turn away from the
+                        // followers as after a far pass.
+                        let back = (turn_sign * (self.heading - self.segment_heading)).max(0.0);
+                        self.begin_segment();
+                        self.phase = self.turn_away(back, false);
+                    } else {
+                        self.start_lap();
+                    }
+                    return self.plan_after_change();
+                }
+                if self.travelled > STEP_IN_LIMIT * self.swath() {
+                    // The core is too narrow to hold the next lap (the fold test let it
+                    // through): stop rather than sweep the lap's band again.
+                    self.finish();
+                    return self.plan_after_change();
+                }
+                self.step_in_command(turn_sign, radius, speed)
             }
             Phase::Pass { far } => {
                 let side = -sign; // followers' side: +1 left
@@ -246,19 +321,18 @@ impl Mission {
                         * (0.5 * (self.robots - 1) as f64 * self.spacing);
                 let probe = middle + Vec2::from_angle(est.phi) * self.tool;
                 let outside = self.core.as_ref().and_then(|c| c.contains(probe)) == Some(false);
-                let travelled = self.own.len() as f64 * TRACK_SPACING;
-                if (outside || servo_lost) && travelled > 2.0 * self.swath() {
+                self.probe_was_inside |= !outside;
+                // Not at the pass's start, where the probe may not be in the core yet: once it
+                // has been in, or two swaths on.
+                let under_way = self.probe_was_inside || self.travelled > 2.0 * self.swath();
+                if (outside || servo_lost) && under_way && self.travelled > self.tool {
                     self.end_pass(far);
                     return self.plan_after_change();
                 }
                 Plan::ServoVirtual
             }
-            Phase::Turn { sign: turn_sign, radius, speed, angle, next_far, then_lap } => {
+            Phase::Turn { sign: turn_sign, radius, speed, angle, next_far } => {
                 if turn_sign * (self.heading - self.segment_heading) >= angle - 1e-9 {
-                    if then_lap {
-                        self.start_lap();
-                        return self.plan_after_change();
-                    }
                     self.start_pass(est, next_far);
                     return self.plan_after_change();
                 }
@@ -275,12 +349,48 @@ impl Mission {
             Phase::Turn { sign, radius, speed, .. } => {
                 Plan::Drive(Command { v: speed, omega: sign * speed / radius })
             }
+            Phase::StepIn { sign, radius, speed, .. } => self.step_in_command(sign, radius, speed),
             Phase::Lap | Phase::Pass { .. } => Plan::ServoVirtual,
+        }
+    }
+
+    /// The step in's arc until it has turned a quarter turn, then straight on.
+    fn step_in_command(&self, sign: f64, radius: f64, speed: f64) -> Plan {
+        if sign * (self.heading - self.segment_heading) >= PI / 2.0 {
+            Plan::Drive(Command { v: speed, omega: 0.0 })
+        } else {
+            Plan::Drive(Command { v: speed, omega: sign * speed / radius })
+        }
+    }
+
+    /// A later lap has settled on its virtual wall: a swath travelled since the step in and the
+    /// leader within a tenth of `L` of its servo distance. (Lap 1 starts settled.)
+    fn settled(&self, est: Pose) -> bool {
+        if self.laps == 0 {
+            return true;
+        }
+        let target = self.spacing - self.spec.overlap;
+        let off =
+            self.virtual_wall.as_ref().map_or(f64::INFINITY, |w| (w.distance(est.position()) - target).abs());
+        self.travelled >= self.swath() && (off <= 0.1 * self.spacing || self.travelled >= 4.0 * self.swath())
+    }
+
+    /// The quarter turn toward the followers into the core, before pass 1: radius `(n − ½)·L`,
+    /// which keeps the innermost robot moving forward.
+    fn turn_into_core(&self) -> Phase {
+        Phase::Turn {
+            sign: -self.lap_wall_sign(),
+            radius: (self.robots as f64 - 0.5) * self.spacing,
+            speed: self.base.speed,
+            angle: PI / 2.0,
+            next_far: false,
         }
     }
 
     fn begin_segment(&mut self) {
         self.segment_heading = self.heading;
+        self.probe_was_inside = false;
+        self.travelled = 0.0;
         self.received.clear();
         self.own.clear();
     }
@@ -291,28 +401,43 @@ impl Mission {
         let track = std::mem::take(&mut self.received);
         self.core = closed_wall(&track);
         self.core_points = track;
-        let fold = min_radius_of_curvature(&self.core_points, self.swath())
-            .is_none_or(|r| self.robots as f64 * self.spacing >= r);
+        self.home = None;
         if self.core.is_none() {
             self.finish();
             return;
         }
-        // Either into the core (pass 1 along the lap's inner track) or inward to the next lap,
-        // which servoes the last lap's inner track (the leader meets it at an angle and turns
-        // onto it): both by a quarter turn toward the followers, of radius (n − ½)·L, which
-        // keeps the innermost robot moving forward.
-        let into_core = fold || self.laps >= self.spec.max_laps;
-        self.begin_segment();
-        if into_core {
-            self.next_wall = None;
+        // The next lap's inner track would lie n·L − overlap further in: it folds where that
+        // exceeds this track's radius of curvature (`mission.fold_test = "curvature"`), and
+        // it does not fit where the core is narrower than twice that (both tests).
+        let inward = self.robots as f64 * self.spacing - self.spec.overlap;
+        let widths =
+            self.core.as_ref().and_then(|core| core_widths(core, &self.core_points, -self.lap_wall_sign()));
+        // The 10th percentile: a single noisy point or a corner (where the normal is
+        // ill-defined) does not set it.
+        let narrow = widths.as_ref().is_none_or(|w| 2.0 * inward >= w[w.len() / 10]);
+        let sharp = self.spec.fold_test == FoldTest::Curvature
+            && min_radius_of_curvature(&self.core_points, self.swath()).is_none_or(|r| inward >= r);
+        let fold = narrow || sharp;
+        // The inner robot's tool covers half a tool inside its track on both sides of the core:
+        // where what is left across is narrower than one tool along most of it (the median),
+        // the core is a sliver no pass is worth (a wide formation on a small field; turning
+        // into it would only run the leader into the wall).
+        if fold && widths.as_ref().is_none_or(|w| w[w.len() / 2] - self.tool < self.tool) {
+            self.finish();
+            return;
         }
-        self.phase = Phase::Turn {
-            sign: -self.lap_wall_sign(),
-            radius: (self.robots as f64 - 0.5) * self.spacing,
-            speed: self.base.speed,
-            angle: PI / 2.0,
-            next_far: false,
-            then_lap: !into_core,
+        self.begin_segment();
+        self.next_wall = None;
+        self.phase = if fold || self.laps >= self.spec.max_laps {
+            // Into the core: pass 1 along the lap's inner track.
+            self.turn_into_core()
+        } else {
+            // Inward to the next lap, which servoes this lap's inner track: the leader turns
+            // toward the followers (radius (n − ½)·L keeps the innermost robot moving forward),
+            // at most a quarter turn, then goes straight until it is L − overlap inside the
+            // track, where the servo takes over. (A fixed quarter turn ends outside the track
+            // on a curved field: forward along the tangent is outward of the curve.)
+            self.step_in(false)
         };
     }
 
@@ -331,7 +456,10 @@ impl Mission {
             .core
             .as_ref()
             .map_or(0.0, |core| mean_depth(core, &outer, normal_sign, edge, self.tool, self.swath()));
-        if depth < 0.5 * self.swath() || outer.len() < 4 {
+        // A pass shorter than two swaths is as long as the U-turns round it: another would add
+        // turns, not passes (the core's part here is covered, or too small to hold a pass).
+        let length: f64 = outer.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        if depth < 0.5 * self.swath() || outer.len() < 4 || length < 2.0 * self.swath() {
             self.finish();
             return;
         }
@@ -339,29 +467,63 @@ impl Mission {
         // U-turn toward the uncovered side.
         let l = self.spacing;
         let n = self.robots as f64;
-        let (turn_sign, radius, speed) = if far {
-            // Away from the followers: leader inside the turn.
-            let r = 0.5 * (l - self.spec.overlap).max(1e-3);
-            (-side, r, self.base.speed * r / (r + (n - 1.0) * l))
-        } else {
-            (side, (n - 0.5) * l - 0.5 * self.spec.overlap, self.base.speed)
-        };
         self.begin_segment();
-        self.phase =
-            Phase::Turn { sign: turn_sign, radius, speed, angle: PI, next_far: !far, then_lap: false };
+        self.phase = if far {
+            self.turn_away(PI, false)
+        } else {
+            let radius = (n - 0.5) * l - 0.5 * self.spec.overlap;
+            Phase::Turn { sign: side, radius, speed: self.base.speed, angle: PI, next_far: true }
+        };
+    }
+
+    /// A turn of `angle` away from the followers, the leader inside it: radius
+    /// `(L − overlap)/2`, slowed so that the outermost robot keeps the servo speed.
+    fn turn_away(&self, angle: f64, next_far: bool) -> Phase {
+        let r = 0.5 * (self.spacing - self.spec.overlap).max(1e-3);
+        let outer = r + (self.robots - 1) as f64 * self.spacing;
+        Phase::Turn {
+            sign: self.lap_wall_sign(),
+            radius: r,
+            speed: self.base.speed * r / outer,
+            angle,
+            next_far,
+        }
+    }
+
+    /// The step in toward the followers, into the next lap or (`into_core`) into the core.
+    fn step_in(&self, into_core: bool) -> Phase {
+        Phase::StepIn {
+            sign: -self.lap_wall_sign(),
+            radius: (self.robots as f64 - 0.5) * self.spacing,
+            speed: self.base.speed,
+            into_core,
+        }
+    }
+
+    /// Pass 1: the part of the lap's inner track ahead of the leader on its wall side. When
+    /// there is none (a core narrow against the quarter turn's radius, which then ends outside
+    /// it: field-ellipse with four or five robots), the leader steps in first (once), then
+    /// turns back to the quarter turn's heading.
+    fn start_first_pass(&mut self, est: Pose) {
+        let points = ahead_on_side(&self.core_points, est, self.lap_wall_sign(), 0.5 * self.spacing);
+        self.begin_segment();
+        self.virtual_wall = open_wall(&points);
+        if self.virtual_wall.is_none() {
+            if !self.stepped_in {
+                self.stepped_in = true;
+                self.phase = self.step_in(true);
+            } else {
+                self.finish();
+            }
+            return;
+        }
+        self.phase = Phase::Pass { far: false };
+        self.pending_restart = Some(self.params(false));
     }
 
     fn start_pass(&mut self, est: Pose, far: bool) {
         let Some((outer, prev_far)) = self.next_wall.take() else {
-            // Pass 1: the part of the lap's inner track ahead of the leader on its wall side.
-            let points = ahead_on_side(&self.core_points, est, self.lap_wall_sign(), 0.5 * self.spacing);
-            self.begin_segment();
-            self.virtual_wall = open_wall(&points);
-            self.phase = Phase::Pass { far: false };
-            self.pending_restart = Some(self.params(false));
-            if self.virtual_wall.is_none() {
-                self.finish();
-            }
+            self.start_first_pass(est);
             return;
         };
         let side = -self.lap_wall_sign();
@@ -467,6 +629,31 @@ fn min_radius_of_curvature(track: &[Vec2], step: f64) -> Option<f64> {
         best = Some(best.map_or(r, |m: f64| m.min(r)));
     }
     best
+}
+
+/// The core's widths across, length unit, sorted: from each point of its boundary `track`, the
+/// distance along the inward normal (toward `inward_sign`, +1 left of the track's direction) to
+/// the far side. `None` when no ray crosses the core.
+fn core_widths(core: &Wall, track: &[Vec2], inward_sign: f64) -> Option<Vec<f64>> {
+    // From half a track spacing inside, so that the ray does not meet the track's own wiggles.
+    let inset = 0.5 * TRACK_SPACING;
+    let mut widths: Vec<f64> = track
+        .windows(5)
+        .filter_map(|w| {
+            let t = w[4] - w[0];
+            if t.norm() <= 0.0 {
+                return None;
+            }
+            let angle = t.angle() + inward_sign * PI / 2.0;
+            let from = w[2] + Vec2::from_angle(angle) * inset;
+            core.cast_ray(from, angle, 1e6).map(|d| d + inset)
+        })
+        .collect();
+    if widths.is_empty() {
+        return None;
+    }
+    widths.sort_by(f64::total_cmp);
+    Some(widths)
 }
 
 /// The longest run (in the closed track's order) of points ahead of `est` and more than

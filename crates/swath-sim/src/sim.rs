@@ -5,6 +5,13 @@
 //! it measures; `R_2` then computes its command from its own `(d_2, β_2)` and that message, and so
 //! on. Then every robot moves along the exact arc of its applied command (DESIGN.md §2).
 //! Observers see the state; nothing they do feeds back.
+//!
+//! A period runs in three phases of one formation's state: sense and control (the rings see the
+//! wall and the bodies as the period starts), show (the observer's [`StepView`]), move. A
+//! [`Simulation`] runs them back to back for its one formation; a
+//! [`Crowd`](crate::crowd::Crowd) runs each formation's control and move in one parallel task,
+//! with rays that see every formation's robots as the period starts, and shows the observer
+//! the same sequence afterwards.
 
 use core::f64::consts::FRAC_PI_2;
 
@@ -20,7 +27,7 @@ use crate::mission::{Mission, Plan};
 use crate::rng::{Device, Rng, stream};
 use crate::scenario::{FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
-    Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
+    BodyGrid, Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
     alpha_from_bearing,
 };
 use crate::wall::Wall;
@@ -115,6 +122,12 @@ pub trait Observer {
     fn on_frame_switch(&mut self, _t: f64, _world_pose: Pose) -> std::io::Result<()> {
         Ok(())
     }
+    /// Called when leader `robot` moves its semi-local frame: robot 1 in a [`Simulation`], the
+    /// first robot of each formation in a [`Crowd`](crate::crowd::Crowd). By default
+    /// [`Observer::on_frame_switch`], which does not say which leader.
+    fn on_leader_frame_switch(&mut self, t: f64, _robot: usize, world_pose: Pose) -> std::io::Result<()> {
+        self.on_frame_switch(t, world_pose)
+    }
     /// Called when something happens to a robot (`robot` 1 is the leader): a servo state change
     /// (`lost`, `backtrack`, `reacquire`, `resume`, `corner`, `stalled`) or a fault.
     fn on_event(&mut self, _t: f64, _robot: usize, _event: &str) -> std::io::Result<()> {
@@ -150,10 +163,37 @@ fn faces_wall(wall_sign: f64, mount_angle: f64) -> bool {
     (-0.2..=FRAC_PI_2 + 0.2).contains(&(wall_sign * wrap_angle(mount_angle)))
 }
 
-/// A simulation of one scenario.
+/// A simulation of one scenario: one formation alone with its wall.
 pub struct Simulation {
-    scenario: Scenario,
     wall: Option<Wall>,
+    formation: Formation,
+}
+
+/// Which other robots a formation's rays can hit this period.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Neighbours<'a> {
+    /// Its own robots only: a formation alone ([`Simulation`]).
+    Own,
+    /// Every robot of a crowd ([`crate::crowd::Crowd`]): the bodies as they are at the start of
+    /// the period, world order (this formation's are `bodies[offset..offset + n]`), and their
+    /// grid.
+    Crowd {
+        /// Discs `(centre, radius)`, world frame, length unit.
+        bodies: &'a [(Vec2, f64)],
+        /// The grid of `bodies`.
+        grid: &'a BodyGrid,
+    },
+}
+
+/// One formation's robots, controllers, sensors and metrics, stepped in phases: sense and
+/// control ([`Formation::sense_and_control`]), show ([`Formation::show`]), move
+/// ([`Formation::advance`]). The wall is not its own: a [`Simulation`] or a crowd passes it in.
+/// Robot `i` of the formation (1-based, as in its scenario) is robot `offset + i` of the world:
+/// in its random streams, its events and its errors.
+pub(crate) struct Formation {
+    scenario: Scenario,
+    /// Robots of the world before this formation's leader (0 alone).
+    offset: usize,
     leader: LeaderController,
     laws: Vec<FollowerLaw>,
     links: Vec<FollowerLink>,
@@ -161,8 +201,15 @@ pub struct Simulation {
     link_truth: Vec<LinkTruth>,
     /// Every robot's range ring: the leader's always (its wall sensors), the others' in ring mode.
     rings: Vec<Option<RangeRing>>,
-    /// Robots' discs `(centre, radius)` this period, for rays that see bodies.
+    /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
+    /// own (alone), or those of a crowd near the robot whose ring is measured.
     bodies: Vec<(Vec2, f64)>,
+    /// Per robot, its last exactly computed wall distance and where it was, for the rings: a
+    /// ring whose reach is below a lower bound on the wall distance skips its wall casts.
+    ray_anchors: Vec<Option<(Vec2, f64)>>,
+    /// How far inside a ring's reach the wall's distance bound must stay for a skip (rounding of
+    /// the distance, the wall's sampling tolerance and its on-wall snap), length unit.
+    ray_margin: f64,
     drive: Option<DiffDrive>,
     rows: Vec<RobotRow>,
     errors: Vec<ErrorRow>,
@@ -202,6 +249,83 @@ impl Simulation {
     /// Sets up the world and the robots of a validated scenario.
     pub fn new(scenario: Scenario) -> Result<Self, SimError> {
         let wall = scenario.wall.as_ref().map(Wall::new).transpose()?;
+        let margin = wall.as_ref().map_or(0.0, ray_margin);
+        let formation = Formation::new(scenario, wall.as_ref(), margin, 0);
+        Ok(Simulation { wall, formation })
+    }
+
+    /// The scenario being run.
+    pub fn scenario(&self) -> &Scenario {
+        &self.formation.scenario
+    }
+
+    /// The wall, if any.
+    pub fn wall(&self) -> Option<&Wall> {
+        self.wall.as_ref()
+    }
+
+    /// Robots' present state (leader first).
+    pub fn robots(&self) -> &[RobotRow] {
+        &self.formation.rows
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.formation.time()
+    }
+
+    /// True when the scenario's duration has been simulated.
+    pub fn is_done(&self) -> bool {
+        self.formation.is_done()
+    }
+
+    /// The leader's servo mode (servo leaders only).
+    pub fn servo_mode(&self) -> Option<ServoMode> {
+        self.formation.servo_mode()
+    }
+
+    /// Runs one control period, showing it to `observer`.
+    pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
+        let wall = self.wall.as_ref();
+        self.formation.sense_and_control(wall, Neighbours::Own, observer)?;
+        self.formation.show(observer)?;
+        self.formation.advance(wall, observer)
+    }
+
+    /// Runs to the end of the scenario and returns its metrics.
+    pub fn run(mut self, observer: &mut dyn Observer) -> Result<Metrics, SimError> {
+        while !self.is_done() {
+            self.step(observer)?;
+        }
+        Ok(self.metrics())
+    }
+
+    /// Metrics so far.
+    pub fn metrics(&self) -> Metrics {
+        self.formation.metrics()
+    }
+
+    /// The coverage raster, when coverage is measured.
+    pub fn coverage(&self) -> Option<&Coverage> {
+        self.formation.coverage.as_ref()
+    }
+}
+
+/// How far inside a ring's reach a lower bound on the wall distance must stay for the ring to
+/// skip its wall casts ([`Formation::measure_rings`]), length unit: the rounding of a computed
+/// distance ([`WALL_BOUND_SLACK`]), the distance's and the casts' sampling error (sines: within
+/// 3 × [`Wall::tolerance`] together) and the casts' on-wall snap
+/// ([`crate::wall::ON_WALL_RELATIVE`] × the wall's largest coordinate, taken here from its
+/// outline with a factor 4 to spare).
+pub(crate) fn ray_margin(wall: &Wall) -> f64 {
+    let scale = wall.outline().iter().fold(0.0_f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+    WALL_BOUND_SLACK + 3.0 * wall.tolerance() + 4.0 * crate::wall::ON_WALL_RELATIVE * scale
+}
+
+impl Formation {
+    /// Sets up the robots of a validated scenario as robots `offset + 1 …` of a world whose wall
+    /// is `wall` (the scenario's, built) and whose [`ray_margin`] is `ray_margin`.
+    pub(crate) fn new(scenario: Scenario, wall: Option<&Wall>, ray_margin: f64, offset: usize) -> Formation {
         let f = &scenario.formation;
         let leader_start = scenario.leader.start;
         let leader = match &scenario.leader.mode {
@@ -211,7 +335,7 @@ impl Simulation {
                     .with_integration(scenario.integration);
                 LeaderController::Servo {
                     servo: Box::new(WallServo::new(s.params, odometry.pose())),
-                    odometry: Box::new((odometry, stream(scenario.seed, 1, Device::Odometry))),
+                    odometry: Box::new((odometry, stream(scenario.seed, offset + 1, Device::Odometry))),
                 }
             }
             LeaderMode::Scripted(cmds) => LeaderController::Scripted(ScriptedLeader::new(
@@ -251,13 +375,13 @@ impl Simulation {
             .map(|i| FollowerLink {
                 to_predecessor: (
                     RelativeDevice::new(sensing.relative),
-                    stream(seed, i, Device::RelativeToPredecessor),
+                    stream(seed, offset + i, Device::RelativeToPredecessor),
                 ),
                 to_follower: (
                     RelativeDevice::new(sensing.relative),
-                    stream(seed, i - 1, Device::RelativeToFollower),
+                    stream(seed, offset + i - 1, Device::RelativeToFollower),
                 ),
-                link: (Link::new(sensing.link), stream(seed, i - 1, Device::LinkToFollower)),
+                link: (Link::new(sensing.link), stream(seed, offset + i - 1, Device::LinkToFollower)),
             })
             .collect();
         let ring_mode = sensing.relative.mode == RelativeMode::Ring;
@@ -265,17 +389,19 @@ impl Simulation {
             .map(|i| {
                 let wanted =
                     if i == 1 { matches!(leader, LeaderController::Servo { .. }) } else { ring_mode };
-                wanted.then(|| RangeRing::new(&sensing.range, seed, i))
+                wanted.then(|| RangeRing::new(&sensing.range, seed, offset + i))
             })
             .collect();
-        Ok(Simulation {
-            wall,
+        Formation {
+            offset,
             leader,
             laws: vec![law; f.followers],
             links,
             link_truth: Vec::with_capacity(f.followers),
             rings,
             bodies: Vec::with_capacity(f.followers + 1),
+            ray_anchors: vec![None; f.followers + 1],
+            ray_margin,
             drive,
             errors: vec![ErrorRow::default(); rows.len()],
             rows,
@@ -304,36 +430,47 @@ impl Simulation {
                 _ => None,
             },
             scenario,
-        })
+        }
     }
 
     /// The scenario being run.
-    pub fn scenario(&self) -> &Scenario {
+    pub(crate) fn scenario(&self) -> &Scenario {
         &self.scenario
     }
 
-    /// The wall, if any.
-    pub fn wall(&self) -> Option<&Wall> {
-        self.wall.as_ref()
-    }
-
     /// Robots' present state (leader first).
-    pub fn robots(&self) -> &[RobotRow] {
+    pub(crate) fn rows(&self) -> &[RobotRow] {
         &self.rows
     }
 
+    /// Robots' ground-truth errors of the period last sensed.
+    pub(crate) fn errors(&self) -> &[ErrorRow] {
+        &self.errors
+    }
+
+    /// Body radius of each robot, length unit.
+    pub(crate) fn radii(&self) -> &[f64] {
+        &self.radii
+    }
+
     /// Simulated time, seconds.
-    pub fn time(&self) -> f64 {
+    pub(crate) fn time(&self) -> f64 {
         self.step as f64 * self.scenario.dt
     }
 
     /// True when the scenario's duration has been simulated.
-    pub fn is_done(&self) -> bool {
+    pub(crate) fn is_done(&self) -> bool {
         self.step >= self.scenario.steps
     }
 
+    /// The largest reach of a range ring of this formation that sees bodies (0 if none does),
+    /// length unit: how near another robot must be for its rays to matter.
+    pub(crate) fn body_reach(&self) -> f64 {
+        self.rings.iter().flatten().filter(|r| r.detects_robots()).map(RangeRing::reach).fold(0.0, f64::max)
+    }
+
     /// The leader's servo mode (servo leaders only).
-    pub fn servo_mode(&self) -> Option<ServoMode> {
+    pub(crate) fn servo_mode(&self) -> Option<ServoMode> {
         match &self.leader {
             LeaderController::Servo { servo, .. } => Some(servo.mode()),
             LeaderController::Scripted(_) => None,
@@ -345,24 +482,25 @@ impl Simulation {
         self.scenario.faults.iter().any(|f| f.robot == robot && f.kind == kind && f.t <= t)
     }
 
-    /// Runs one control period, showing it to `observer`.
-    pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
+    /// The first phase of a control period: faults, sensing (the rings see `wall` and the
+    /// bodies of `neighbours` as they are at the start of the period), the leader's and the
+    /// followers' commands through their limits, and the ground truth. Reads nothing of the
+    /// world but `wall` and `neighbours`; events go to `observer`.
+    pub(crate) fn sense_and_control(
+        &mut self,
+        wall: Option<&Wall>,
+        neighbours: Neighbours<'_>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
         let dt = self.scenario.dt;
         let t = self.time();
+        let offset = self.offset;
         while let Some(f) = self.scenario.faults.get(self.faults_announced).copied().filter(|f| f.t <= t) {
-            observer.on_event(t, f.robot, f.kind.name())?;
+            observer.on_event(t, offset + f.robot, f.kind.name())?;
             self.faults_announced += 1;
         }
 
-        // Range rings see the wall and the other robots' bodies as they are at this period.
-        self.bodies.clear();
-        self.bodies.extend(self.rows.iter().zip(&self.radii).map(|(r, &radius)| (r.pose.position(), radius)));
-        for (i, ring) in self.rings.iter_mut().enumerate() {
-            if let Some(ring) = ring {
-                let world = RayWorld { wall: self.wall.as_ref(), bodies: &self.bodies, skip: Some(i) };
-                ring.measure(&world, self.rows[i].pose);
-            }
-        }
+        self.measure_rings(wall, neighbours);
 
         // Leader.
         let leader_blind = self.faulty(1, FaultKind::Sensor, t);
@@ -414,10 +552,10 @@ impl Simulation {
             LeaderController::Scripted(script) => (script.command(t), None, None),
         };
         if let Some(e) = event {
-            observer.on_event(t, 1, e.name())?;
+            observer.on_event(t, offset + 1, e.name())?;
         }
         for e in self.mission.as_deref_mut().map(Mission::take_events).unwrap_or_default() {
-            observer.on_event(t, 1, e.name)?;
+            observer.on_event(t, offset + 1, e.name)?;
             if let Some(c) = &mut self.coverage {
                 c.snapshot(&e.ended, t);
             }
@@ -428,7 +566,7 @@ impl Simulation {
         }
         if let Some(origin) = frame_switch {
             self.metrics.frame_switches += 1;
-            observer.on_frame_switch(t, origin)?;
+            observer.on_leader_frame_switch(t, offset + 1, origin)?;
         }
 
         // Followers, in chain order.
@@ -488,11 +626,54 @@ impl Simulation {
 
         for (i, s) in self.saturated.iter_mut().enumerate() {
             if s.1 && !s.0 {
-                observer.on_event(t, i + 1, "saturation")?;
+                observer.on_event(t, offset + i + 1, "saturation")?;
             }
             *s = (s.1, false);
         }
-        self.ground_truth(t);
+        self.ground_truth(wall, t);
+        Ok(())
+    }
+
+    /// The rings of this period: each sees `wall` (unless it is surely out of reach) and, if it
+    /// detects robots, the bodies of `neighbours` but its own.
+    fn measure_rings(&mut self, wall: Option<&Wall>, neighbours: Neighbours<'_>) {
+        if let Neighbours::Own = neighbours {
+            self.bodies.clear();
+            self.bodies
+                .extend(self.rows.iter().zip(&self.radii).map(|(r, &radius)| (r.pose.position(), radius)));
+        }
+        for (i, ring) in self.rings.iter_mut().enumerate() {
+            let Some(ring) = ring else { continue };
+            let pose = self.rows[i].pose;
+            let reach = ring.reach();
+            let wall = wall.filter(|w| {
+                !wall_out_of_reach(&mut self.ray_anchors[i], w, pose.position(), reach, self.ray_margin)
+            });
+            let world = match neighbours {
+                Neighbours::Own => RayWorld { wall, bodies: &self.bodies, skip: Some(i) },
+                Neighbours::Crowd { bodies, grid } => {
+                    // Every body a ray could hit within its range (and no other): the nearest hit
+                    // is the same as among all of them.
+                    self.bodies.clear();
+                    if ring.detects_robots() {
+                        let me = self.offset + i;
+                        grid.for_each_near(bodies, pose.position(), reach, |j| {
+                            if j != me {
+                                self.bodies.push(bodies[j]);
+                            }
+                        });
+                    }
+                    RayWorld { wall, bodies: &self.bodies, skip: None }
+                }
+            };
+            ring.measure(&world, pose);
+        }
+    }
+
+    /// The second phase: shows the period to `observer` (the robots as they start it, their
+    /// commands and errors; the leader's belief if asked for).
+    pub(crate) fn show(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
+        let t = self.time();
         let virtual_vehicle = if observer.wants_leader_debug(self.step) { self.leader_debug() } else { None };
         let leader = match &self.leader {
             LeaderController::Servo { .. } if observer.wants_leader_debug(self.step) => {
@@ -507,27 +688,37 @@ impl Simulation {
             errors: &self.errors,
             leader,
         })?;
+        Ok(())
+    }
 
+    /// The last phase: every robot moves along its arc (stopped by the wall), then contacts
+    /// between this formation's robots; the period ends.
+    pub(crate) fn advance(
+        &mut self,
+        wall: Option<&Wall>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
+        let dt = self.scenario.dt;
+        let t = self.time();
+        let offset = self.offset;
         for i in 0..self.rows.len() {
             let row = self.rows[i];
             if !row.command.is_finite() {
-                return Err(SimError::NonFinite { robot: i + 1, quantity: "command", t });
+                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "command", t });
             }
             let mut next = self.scenario.integration.step(row.pose, row.command.v, row.command.omega, dt);
             if !next.is_finite() {
-                return Err(SimError::NonFinite { robot: i + 1, quantity: "pose", t });
+                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "pose", t });
             }
-            let blocked = self
-                .wall
-                .as_ref()
-                .is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
+            let blocked =
+                wall.is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
             if blocked {
                 // The wall stops the body; the wheels can still turn it on the spot.
                 next = Pose::new(row.pose.x, row.pose.y, next.phi);
             }
             if blocked && !self.touching_wall[i] {
                 self.metrics.wall_collisions += 1;
-                observer.on_event(t, i + 1, "wall_collision")?;
+                observer.on_event(t, offset + i + 1, "wall_collision")?;
             }
             self.touching_wall[i] = blocked;
             if i == 0 {
@@ -576,7 +767,11 @@ impl Simulation {
         for &(i, j) in now.iter() {
             if self.robot_contacts.binary_search(&(i, j)).is_err() {
                 self.metrics.robot_collisions += 1;
-                observer.on_event(t, i + 1, &format!("robot_collision:{}", j + 1))?;
+                observer.on_event(
+                    t,
+                    self.offset + i + 1,
+                    &format!("robot_collision:{}", self.offset + j + 1),
+                )?;
             }
         }
         core::mem::swap(&mut self.robot_contacts, &mut self.sweep_contacts);
@@ -627,8 +822,8 @@ impl Simulation {
     }
 
     /// Ground-truth errors of this period (before the move), into `self.errors` and the metrics.
-    fn ground_truth(&mut self, t: f64) {
-        self.wall_clearances();
+    fn ground_truth(&mut self, wall: Option<&Wall>, t: f64) {
+        self.wall_clearances(wall);
         let wall_err = match (&self.leader, self.wall_distances.first()) {
             (LeaderController::Servo { servo, .. }, Some(d)) => {
                 Some(d.distance - servo.params().wall_distance)
@@ -665,9 +860,9 @@ impl Simulation {
     /// kept instead (the collision check computes the exact value when the bound is too low for
     /// it). The metrics are the same bit for bit as with every distance exact; `WALL_BOUND_SLACK`
     /// covers the rounding of the computed distances.
-    fn wall_clearances(&mut self) {
+    fn wall_clearances(&mut self, wall: Option<&Wall>) {
         self.wall_distances.clear();
-        let Some(wall) = &self.wall else { return };
+        let Some(wall) = wall else { return };
         let servo_leader = matches!(self.leader, LeaderController::Servo { .. });
         for (i, row) in self.rows.iter().enumerate() {
             let p = row.pose.position();
@@ -688,16 +883,8 @@ impl Simulation {
         }
     }
 
-    /// Runs to the end of the scenario and returns its metrics.
-    pub fn run(mut self, observer: &mut dyn Observer) -> Result<Metrics, SimError> {
-        while !self.is_done() {
-            self.step(observer)?;
-        }
-        Ok(self.metrics())
-    }
-
     /// Metrics so far.
-    pub fn metrics(&self) -> Metrics {
+    pub(crate) fn metrics(&self) -> Metrics {
         let mut m = self.metrics.finish(&self.scenario.name, self.scenario.seed, self.scenario.dt, self.step);
         m.coverage = self.coverage.as_ref().map(|c| {
             let f = &self.scenario.formation;
@@ -706,16 +893,52 @@ impl Simulation {
         });
         m
     }
-
-    /// The coverage raster, when coverage is measured.
-    pub fn coverage(&self) -> Option<&Coverage> {
-        self.coverage.as_ref()
-    }
 }
 
-/// Slack on the Lipschitz bound of [`Simulation::wall_clearances`], length unit: far above the
+/// Slack on the Lipschitz bound of [`Formation::wall_clearances`], length unit: far above the
 /// rounding of a computed wall distance, far below any distance the metrics report.
 const WALL_BOUND_SLACK: f64 = 1e-9;
+
+/// How far, as a share of a ring's reach, a robot moves before [`wall_out_of_reach`] computes
+/// its exact wall distance again when the bound from the last one no longer clears the reach.
+const RAY_ANCHOR_REFRESH: f64 = 0.05;
+
+/// True when no ray of a ring reaching `reach` from the robot's centre `p` (its range plus its
+/// mounts' offsets) can hit `wall`: when a lower bound on the wall distance exceeds
+/// `reach + margin` ([`ray_margin`]). A hit at distance `t ≤` range from a mount is a wall
+/// point within `reach` of `p`, so with such a bound every cast would return `None`: skipping
+/// them changes no reading.
+///
+/// The bound is `d₀ − |p − p₀|` from the last exact distance `d₀`, computed at `p₀` (the
+/// distance to a set is 1-Lipschitz), compared on squares without a root. Where it falls short,
+/// the exact distance is computed again once the robot has moved [`RAY_ANCHOR_REFRESH`] of the
+/// reach since the last one; robots that stay near the wall pay one comparison a period.
+fn wall_out_of_reach(
+    anchor: &mut Option<(Vec2, f64)>,
+    wall: &Wall,
+    p: Vec2,
+    reach: f64,
+    margin: f64,
+) -> bool {
+    let clear = reach + margin;
+    if let Some((at, d)) = *anchor {
+        let moved = p - at;
+        let moved_sq = moved.dot(moved);
+        // |p − p₀| < d₀ − clear, judged with a relative slack that covers the rounding of the
+        // squares: then d₀ − |p − p₀| > clear for certain.
+        let room = d - clear;
+        if room > 0.0 && moved_sq < room * room * (1.0 - 1e-12) {
+            return true;
+        }
+        let refresh = RAY_ANCHOR_REFRESH * reach;
+        if moved_sq < refresh * refresh {
+            return false;
+        }
+    }
+    let d = wall.distance(p);
+    *anchor = Some((p, d));
+    d > clear
+}
 
 /// A robot's distance to the wall this period: exact, or a lower bound on it.
 #[derive(Debug, Clone, Copy)]
@@ -726,8 +949,8 @@ struct WallClearance {
     exact: bool,
 }
 
-/// True when moving a body of `radius` from `from` (at `from` from the wall) to `to` would
-/// cross the wall or bring it closer to the wall than its radius (a body already that close may
+/// True when moving a body of `radius` from `from` (whose wall distance, or a lower bound on
+/// it, is `clearance`) to `to` would cross the wall or bring it closer to the wall than its radius (a body already that close may
 /// still move away).
 fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
     let step = to.position() - from.position();
@@ -765,9 +988,21 @@ struct SweepEntry {
 
 /// The robots sorted along the axis on which they spread wider. A sweep along x alone degrades
 /// to all pairs for a long chain abreast of a leader heading along x (every robot at the same
-/// x). `sweep` keeps its order from the last call: robots move little in a period, so the sort
-/// is nearly linear. Whatever order ties end in, the sweeps' results are the same.
+/// x). `sweep` keeps its order from the last call: robots move little in a period, so an
+/// insertion pass sorts it ([`sort_kept_order`]). Whatever order ties end in, the sweeps'
+/// results are the same.
+///
+/// When no robot has moved since the last call (the contacts at the end of a period and the
+/// ground truth of the next see the same poses), `sweep` is returned as it is: the same
+/// positions give the same axis and keys, and the kept order is already sorted by them, which
+/// a stable sort leaves as it is.
 fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) -> &'a [SweepEntry] {
+    let same_bits = |a: Vec2, b: Vec2| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits();
+    if sweep.len() == rows.len()
+        && sweep.iter().all(|e| rows.get(e.robot).is_some_and(|r| same_bits(e.position, r.pose.position())))
+    {
+        return sweep;
+    }
     if sweep.len() != rows.len() {
         sweep.clear();
         sweep.extend((0..rows.len()).map(|robot| SweepEntry { key: 0.0, robot, position: Vec2::ZERO }));
@@ -783,8 +1018,30 @@ fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) 
         e.position = rows[e.robot].pose.position();
         e.key = if along_y { e.position.y } else { e.position.x };
     }
-    sweep.sort_by(|a, b| a.key.total_cmp(&b.key));
+    sort_kept_order(sweep);
     sweep
+}
+
+/// Sorts `sweep` by key ([`f64::total_cmp`]), stably: by insertion, which is linear on the
+/// nearly sorted order kept from the last period; after `8n + 64` moves (a reshuffle, or the
+/// first sort of a large formation) it hands the rest to std's stable sort. Both are stable
+/// sorts under one total order, and an insertion step only swaps neighbours strictly out of
+/// order (never equal keys), so the result is the one `sort_by` gives: the same bytes.
+fn sort_kept_order(sweep: &mut [SweepEntry]) {
+    let budget = 8 * sweep.len() + 64;
+    let mut moves = 0;
+    for i in 1..sweep.len() {
+        let mut j = i;
+        while j > 0 && sweep[j - 1].key.total_cmp(&sweep[j].key) == core::cmp::Ordering::Greater {
+            sweep.swap(j - 1, j);
+            j -= 1;
+            moves += 1;
+            if moves > budget {
+                sweep.sort_by(|a, b| a.key.total_cmp(&b.key));
+                return;
+            }
+        }
+    }
 }
 
 /// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
@@ -814,6 +1071,74 @@ fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Opti
 /// root: a cheap filter in front of an exact `hypot`, which decides every case it lets through.
 /// The squared length is within a few ulps of `|delta|²`, far inside the factor `1 + 1e-12`,
 /// so the filter never rejects a pair that `hypot` would count, and results are unchanged.
-fn clearly_farther(delta: Vec2, distance: f64) -> bool {
+pub(crate) fn clearly_farther(delta: Vec2, distance: f64) -> bool {
     delta.dot(delta) > distance * distance * (1.0 + 1e-12)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn robot_order(sweep: &[SweepEntry]) -> Vec<usize> {
+        sweep.iter().map(|e| e.robot).collect()
+    }
+
+    fn entries(keys: &[f64]) -> Vec<SweepEntry> {
+        keys.iter().enumerate().map(|(robot, &key)| SweepEntry { key, robot, position: Vec2::ZERO }).collect()
+    }
+
+    proptest! {
+        /// The insertion pass, within its budget or past it, gives `sort_by`'s order exactly,
+        /// with ties, ±0 and NaN keys among few distinct values.
+        #[test]
+        fn sort_kept_order_is_sort_by(picks in proptest::collection::vec(0usize..7, 0..200)) {
+            let values = [-1.5, -0.0, 0.0, 0.25, 3.0, f64::NAN, -f64::NAN];
+            let keys: Vec<f64> = picks.iter().map(|&k| values[k]).collect();
+            let mut want = entries(&keys);
+            want.sort_by(|a, b| a.key.total_cmp(&b.key));
+            let mut got = entries(&keys);
+            sort_kept_order(&mut got);
+            prop_assert_eq!(robot_order(&got), robot_order(&want));
+        }
+
+        /// Moving robots a little, or not at all, between calls: the kept sweep is what a fresh
+        /// sort of the same rows gives, entry for entry.
+        #[test]
+        fn kept_sweep_is_a_fresh_sweep(
+            start in proptest::collection::vec((-50.0..50.0f64, -5.0..5.0f64), 2..40),
+            moves in proptest::collection::vec(proptest::collection::vec((-0.5..0.5f64, -0.5..0.5f64), 40), 1..6),
+        ) {
+            let row = |(x, y): (f64, f64)| RobotRow { pose: Pose::new(x, y, 0.0), command: Command::STOP };
+            let mut rows: Vec<RobotRow> = start.iter().map(|&p| row(p)).collect();
+            let mut kept = Vec::new();
+            for step in &moves {
+                for twice in [false, true] {
+                    if !twice {
+                        for (r, &(dx, dy)) in rows.iter_mut().zip(step) {
+                            r.pose.x += dx;
+                            r.pose.y += dy;
+                        }
+                    }
+                    let got: Vec<(usize, u64, u64, u64)> = sort_along_wider_axis(&mut kept, &rows)
+                        .iter()
+                        .map(|e| (e.robot, e.key.to_bits(), e.position.x.to_bits(), e.position.y.to_bits()))
+                        .collect();
+                    let mut fresh = Vec::new();
+                    let want: Vec<(usize, u64, u64, u64)> = sort_along_wider_axis(&mut fresh, &rows)
+                        .iter()
+                        .map(|e| (e.robot, e.key.to_bits(), e.position.x.to_bits(), e.position.y.to_bits()))
+                        .collect();
+                    let keys = |v: &[(usize, u64, u64, u64)]| v.iter().map(|e| e.1).collect::<Vec<_>>();
+                    // Same keys in the same order; robots of equal keys may differ in order
+                    // between a kept and a fresh sweep, which the sweeps do not depend on.
+                    prop_assert_eq!(keys(&got), keys(&want));
+                    let (mut got, mut want) = (got, want);
+                    got.sort_unstable();
+                    want.sort_unstable();
+                    prop_assert_eq!(got, want);
+                }
+            }
+        }
+    }
 }

@@ -26,7 +26,7 @@ use core::f64::consts::TAU;
 
 use swath_core::math::Vec2;
 
-use chain::Chain;
+use chain::{Chain, NearSegment, side_margin};
 use conic::Conic;
 use sine::SineWall;
 
@@ -217,9 +217,70 @@ pub struct Wall {
     bound_radius: f64,
 }
 
+/// Reusable storage for [`Wall::near`].
+#[derive(Debug, Clone, Default)]
+pub struct NearScratch {
+    segments: Vec<NearSegment>,
+}
+
+/// A wall seen from one point: [`Wall::near`].
+#[derive(Debug, Clone, Copy)]
+pub struct NearWall<'a> {
+    wall: &'a Wall,
+    patch: Option<Patch<'a>>,
+}
+
+/// A polyline's segments near a point, for rays from it.
+#[derive(Debug, Clone, Copy)]
+struct Patch<'a> {
+    chain: &'a Chain,
+    /// The rays' common origin, world frame, length units.
+    centre: Vec2,
+    /// The longest ray the segments cover, length units.
+    max_range: f64,
+    /// Every segment whose BVH box a ray from `centre` of at most `max_range` can visit.
+    segments: &'a [NearSegment],
+    /// Their `chain::side_margin`.
+    side_margin: f64,
+}
+
+impl<'a> From<&'a Wall> for NearWall<'a> {
+    /// The whole wall: every ray takes [`Wall::cast_ray_toward`].
+    fn from(wall: &'a Wall) -> NearWall<'a> {
+        NearWall { wall, patch: None }
+    }
+}
+
+impl NearWall<'_> {
+    /// Exactly [`Wall::cast_ray_toward`]`(origin, dir, max_range)`, bit for bit, faster for a
+    /// ray from the point the wall was seen from with at most its range (others take the full
+    /// cast). Each ray is tested against the nearby segments only, with the segment test of
+    /// the full cast; where the answer would depend on parry's traversal order (the nearest hit
+    /// outside its own box, by rounding), it takes the full cast (`Chain::cast_ray_among` says
+    /// why this is exact).
+    pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
+        self.wall.cast_ray_with(self.patch.as_ref(), origin, dir, max_range)
+    }
+
+    /// The wall.
+    pub fn wall(&self) -> &Wall {
+        self.wall
+    }
+}
+
 /// Distance, length units, beyond which a query point is so far from any valid wall
 /// (1e6 × [`MAX_LENGTH`]) that it is first moved closer, so that no intermediate overflows.
 const FAR: f64 = 1e15;
+
+/// `v.norm() > FAR`, without the `hypot` where the answer is plain: with both components within
+/// `FAR/4`, `|v| ≤ √2·FAR/4 < FAR/2`, and `hypot` (within an ulp or so) cannot make that exceed `FAR`.
+/// Otherwise (NaN components included) it is the `hypot` comparison itself.
+fn beyond_far(v: Vec2) -> bool {
+    if libm::fabs(v.x) <= 0.25 * FAR && libm::fabs(v.y) <= 0.25 * FAR {
+        return false;
+    }
+    v.norm() > FAR
+}
 
 /// Centre and radius of a circle enclosing a validated shape.
 fn bounding_circle(shape: &WallShape) -> (Vec2, f64) {
@@ -436,12 +497,56 @@ impl Wall {
     /// [`Wall::tolerance`] of the curve. Walls of many segments cost `O(log n)` per ray.
     /// Returns `None` for a non-finite origin or angle, and for a NaN or negative `max_range`.
     pub fn cast_ray(&self, origin: Vec2, angle: f64, max_range: f64) -> Option<f64> {
-        if !origin.is_finite() || !angle.is_finite() || max_range.is_nan() || max_range < 0.0 {
+        if !angle.is_finite() {
             return None;
         }
-        let dir = Vec2::from_angle(angle);
+        self.cast_ray_toward(origin, Vec2::from_angle(angle), max_range)
+    }
+
+    /// [`Wall::cast_ray`] for a ray whose direction the caller already has: `dir` is the unit
+    /// vector at the ray's angle, and `cast_ray(origin, angle, r)` is exactly
+    /// `cast_ray_toward(origin, Vec2::from_angle(angle), r)` (one `sincos` fewer). Returns
+    /// `None` for a non-finite origin or direction, and for a NaN or negative `max_range`.
+    pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
+        self.cast_ray_with(None, origin, dir, max_range)
+    }
+
+    /// The wall near `centre` (world frame, length units) for rays of at most `max_range`
+    /// (length units) from `centre`, such as a ring's: its segments within reach are found once
+    /// (one BVH query), and [`NearWall::cast_ray_toward`] tests each ray against those only.
+    /// `scratch` holds them (reuse it to avoid allocating).
+    pub fn near<'a>(&'a self, centre: Vec2, max_range: f64, scratch: &'a mut NearScratch) -> NearWall<'a> {
+        let chain = match &self.geometry {
+            Geometry::Chain(c) => c,
+            Geometry::Sine(s) => s.chain(),
+            // Closed forms (conics) and the nearest part (composites): the full cast.
+            Geometry::Conic(_) | Geometry::Composite(_) => return NearWall::from(self),
+        };
+        // Only a finite, bounded query near the wall: otherwise every ray takes the full cast.
+        let usable = centre.is_finite()
+            && max_range.is_finite()
+            && max_range >= 0.0
+            && !beyond_far(self.bound_center - centre);
+        let patch = Some(chain).filter(|_| usable).map(|c| {
+            c.segments_near(centre, c.near_half_width(centre, max_range), &mut scratch.segments);
+            let margin = side_margin(&scratch.segments, centre, c.snap());
+            Patch { chain: c, centre, max_range, segments: &scratch.segments, side_margin: margin }
+        });
+        NearWall { wall: self, patch }
+    }
+
+    fn cast_ray_with(
+        &self,
+        patch: Option<&Patch<'_>>,
+        origin: Vec2,
+        dir: Vec2,
+        max_range: f64,
+    ) -> Option<f64> {
+        if !origin.is_finite() || !dir.is_finite() || max_range.is_nan() || max_range < 0.0 {
+            return None;
+        }
         let to_wall = self.bound_center - origin;
-        if to_wall.norm() > FAR {
+        if beyond_far(to_wall) {
             // Far outside the bounding circle: only the stretch of the ray from 2 radii before
             // its closest approach to the centre can hit. Start there (the huge origin's own
             // rounding dominates the error anyway). A ray that reaches that point going away, or
@@ -452,6 +557,13 @@ impl Wall {
             }
             let t = self.cast_ray_near(origin + dir * shift, dir, max_range - shift)?;
             return Some(shift + t).filter(|t| *t <= max_range);
+        }
+        if let Some(p) = patch
+            && origin == p.centre
+            && max_range <= p.max_range
+            && let Some(answer) = p.chain.cast_ray_among(p.segments, p.side_margin, origin, dir, max_range)
+        {
+            return answer;
         }
         self.cast_ray_near(origin, dir, max_range)
     }
@@ -589,6 +701,33 @@ mod tests {
             closed: false,
         };
         Wall::new(&WallShape::Composite { parts: vec![seg(-10.0, 10.0), seg(18.0, 40.0)] }).unwrap()
+    }
+
+    /// `beyond_far` is `norm() > FAR` wherever its shortcut answers, and at its edges.
+    #[test]
+    fn beyond_far_is_the_hypot_comparison() {
+        let edges = [
+            0.0,
+            1.0,
+            0.25 * FAR,
+            0.5 * FAR,
+            FAR / 2f64.sqrt(),
+            FAR,
+            2.0 * FAR,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        let values: Vec<f64> = edges
+            .iter()
+            .flat_map(|&v| [v, -v, libm::nextafter(v, f64::INFINITY), libm::nextafter(v, 0.0)])
+            .collect();
+        for &x in &values {
+            for &y in &values {
+                let v = Vec2::new(x, y);
+                assert_eq!(beyond_far(v), v.norm() > FAR, "({x:e}, {y:e})");
+            }
+        }
     }
 
     #[test]
@@ -1131,6 +1270,106 @@ mod tests {
         assert!((t - 1e20).abs() <= 1e20 * 1.2e-16, "{t}");
         // Just inside the far limit nothing changes: exact.
         assert_eq!(sq.cast_ray(Vec2::new(-1e14, 0.5), 0.0, f64::INFINITY), Some(1e14));
+    }
+
+    /// Every ray of `angles` from `o`, with `ranges`, cast through `w.near(o, reach)` and
+    /// through `cast_ray`: the same bits. Returns how many rays the nearby segments decided.
+    fn near_matches_cast_ray(w: &Wall, o: Vec2, reach: f64, angles: &[f64], ranges: &[f64]) -> usize {
+        let mut scratch = NearScratch::default();
+        let near = w.near(o, reach, &mut scratch);
+        let mut decided = 0;
+        for &angle in angles {
+            for &r in ranges {
+                let dir = Vec2::from_angle(angle);
+                let want = w.cast_ray(o, angle, r).map(f64::to_bits);
+                assert_eq!(near.cast_ray_toward(o, dir, r).map(f64::to_bits), want, "{o:?} {angle} {r}");
+                assert_eq!(w.cast_ray_toward(o, dir, r).map(f64::to_bits), want);
+                if let Some(p) = &near.patch
+                    && p.chain.cast_ray_among(p.segments, p.side_margin, o, dir, r).is_some()
+                {
+                    decided += 1;
+                }
+            }
+        }
+        decided
+    }
+
+    /// W2's wall: 1 200 segments round an ellipse; rings of 8 rays of range 12 from points near
+    /// and on it, and from its vertices, give `cast_ray`'s bits, at least 90 % decided by the
+    /// nearby segments (the full cast is only the exception).
+    #[test]
+    fn near_wall_rays_are_cast_ray_bit_for_bit_on_a_large_polygon() {
+        let n = 1200;
+        let points: Vec<Vec2> = (0..n)
+            .map(|k| {
+                let s = TAU * f64::from(k) / f64::from(n);
+                Vec2::new(60.0 * libm::cos(s), 35.0 * libm::sin(s))
+            })
+            .collect();
+        let w = Wall::new(&WallShape::Polyline { points: points.clone(), closed: true }).expect("valid");
+        let angles: Vec<f64> = (0..8).map(|k| 0.3 + TAU * f64::from(k) / 8.0).collect();
+        let (mut decided, mut rays) = (0, 0);
+        for k in 0..400 {
+            let s = 0.037 * f64::from(k);
+            let scale = [0.8, 0.95, 1.0, 1.05, 1.3][k as usize % 5];
+            let o = Vec2::new(60.0 * scale * libm::cos(s), 35.0 * scale * libm::sin(s));
+            decided += near_matches_cast_ray(&w, o, 12.0, &angles, &[12.0, 5.0, 0.0]);
+            rays += 24;
+        }
+        for p in points.iter().step_by(7) {
+            decided += near_matches_cast_ray(&w, *p, 12.0, &angles, &[12.0]);
+            rays += 8;
+        }
+        // Rays beyond the reach, from elsewhere, of infinite range: the full cast.
+        near_matches_cast_ray(
+            &w,
+            Vec2::new(50.0, 0.0),
+            12.0,
+            &angles,
+            &[20.0, f64::INFINITY, -1.0, f64::NAN],
+        );
+        let mut scratch = NearScratch::default();
+        let near = w.near(Vec2::new(50.0, 0.0), 12.0, &mut scratch);
+        for &angle in &angles {
+            let dir = Vec2::from_angle(angle);
+            let other = Vec2::new(55.0, 1.0);
+            assert_eq!(near.cast_ray_toward(other, dir, 12.0), w.cast_ray(other, angle, 12.0));
+        }
+        assert!(decided * 10 >= rays * 9, "{decided} of {rays}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines (some coordinates on a coarse grid, so axis-aligned segments and
+        /// rays through vertices happen), random origins, on vertices and segments too, and
+        /// rays aimed at vertices: `Wall::near` gives `cast_ray`'s bits.
+        #[test]
+        fn near_wall_rays_are_cast_ray_bit_for_bit(
+            raw in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, any::<bool>()), 3..30),
+            closed in any::<bool>(),
+            origin in (-8.0..8.0f64, -8.0..8.0f64),
+            on in 0usize..3,
+            reach in 0.0..15.0f64,
+            angles in proptest::collection::vec(-PI..PI, 1..10),
+        ) {
+            let points: Vec<Vec2> = raw
+                .iter()
+                .map(|&(x, y, grid)| if grid { Vec2::new((x * 2.0).round() * 0.5, (y * 2.0).round() * 0.5) } else { Vec2::new(x, y) })
+                .collect();
+            let Ok(w) = Wall::new(&WallShape::Polyline { points: points.clone(), closed }) else {
+                return Ok(());
+            };
+            let o = match on {
+                0 => Vec2::new(origin.0, origin.1),
+                1 => points[raw.len() / 2],
+                _ => points[0] + (points[1] - points[0]) * 0.375,
+            };
+            let mut angles = angles;
+            angles.extend(points.iter().filter(|p| **p != o).map(|p| (*p - o).angle()));
+            angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+            near_matches_cast_ray(&w, o, reach, &angles, &[reach, 0.5 * reach, 0.0]);
+        }
     }
 
     proptest! {

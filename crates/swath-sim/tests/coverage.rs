@@ -110,17 +110,172 @@ fn field_ellipse_with_robotarium_sensing() {
     assert!(c.overlap_fraction < 0.15, "{}", c.overlap_fraction);
 }
 
+/// Laps the fold test allows on a field whose smallest radius of curvature is `rho`: lap k's
+/// inner track (`R_n`'s) lies `o_k = d_w + (n − 1)·L + (k − 1)·(n·L − overlap)` inside the
+/// boundary, and another lap is made while `o_{k+1}` stays under `rho` (lap 1 always).
+fn laps_by_fold_arithmetic(n: u32, d_w: f64, l: f64, overlap: f64, rho: f64) -> u32 {
+    let mut laps = 1;
+    let mut offset = d_w + f64::from(n - 1) * l;
+    while offset + f64::from(n) * l - overlap < rho {
+        offset += f64::from(n) * l - overlap;
+        laps += 1;
+    }
+    laps
+}
+
+fn segments(c: &swath_sim::coverage::CoverageMetrics, prefix: &str) -> usize {
+    c.progress.iter().filter(|s| s.segment.starts_with(prefix)).count()
+}
+
+/// field-ellipse with two to five robots (`formation.followers` 1 to 4): the laps are as many as
+/// the fold test allows against b²/a = 25²/40 = 15.6 (d_w = 2, L = 4: n = 2 gives inner tracks
+/// at 6 and 14, then 22 would fold: two laps; n = 3, 4, 5 put lap 2's at 22, 30, 38: one lap),
+/// and every n covers at least 95 %. Measured (docs/coverage.md): 96.6 / 13.2 %, 97.7 / 9.2 %,
+/// 97.9 / 14.4 %, 98.0 / 30.4 % (five robots: a swath of 20 on a core 14 wide, so pass 1 sweeps
+/// the lap's band again).
+#[test]
+fn field_ellipse_with_two_to_five_robots() {
+    let rho = 25.0_f64 * 25.0 / 40.0;
+    for n in 2..=5_u32 {
+        let (scenario, _) =
+            load("field-ellipse", &[format!("formation.followers={}", n - 1)], None).expect("built-in");
+        let m = run(scenario);
+        let c = m.coverage.expect("coverage");
+        let laps = segments(&c, "lap ");
+        assert_eq!(laps as u32, laps_by_fold_arithmetic(n, 2.0, 4.0, 0.0, rho), "n = {n}: {:?}", c.progress);
+        assert!(segments(&c, "pass ") >= 1, "n = {n}: {:?}", c.progress);
+        assert_eq!(segments(&c, "done"), 1, "n = {n}: the mission ends");
+        let covered = c.covered_fraction.expect("region");
+        assert!(covered >= 0.95, "n = {n}: covered {covered}");
+        let most_overlap = if n == 5 { 0.35 } else { 0.15 };
+        assert!(c.overlap_fraction < most_overlap, "n = {n}: overlap {}", c.overlap_fraction);
+        assert_eq!((m.wall_collisions, m.robot_collisions), (0, 0), "n = {n}");
+    }
+    assert_eq!(laps_by_fold_arithmetic(2, 2.0, 4.0, 0.0, rho), 2);
+}
+
+/// Six and seven robots on field-ellipse: lap 1 puts R_n's track 22 and 26 in from a boundary
+/// 50 across at its narrowest, so the core left is at most 6 and 0 across, less than the inner
+/// tool's half on each side plus one tool (4 + 4): the mission ends with the lap (the turn into
+/// such a core used to run the leader into the boundary, 16 times with six robots).
+#[test]
+fn a_formation_too_wide_for_a_pass_ends_after_its_lap() {
+    for followers in [5, 6] {
+        let (scenario, _) =
+            load("field-ellipse", &[format!("formation.followers={followers}")], None).expect("built-in");
+        let m = run(scenario);
+        let c = m.coverage.expect("coverage");
+        let names: Vec<&str> = c.progress.iter().map(|s| s.segment.as_str()).collect();
+        assert_eq!(names[..2], ["lap 1", "done"], "{followers} followers: {:?}", c.progress);
+        assert!(c.covered_fraction.expect("region") >= 0.99, "{followers} followers");
+        assert_eq!((m.wall_collisions, m.robot_collisions), (0, 0), "{followers} followers");
+    }
+}
+
+/// Laps the width test allows on a field whose narrowest part is `width` across (between two
+/// parallel sides): lap k's inner track lies `o_k` in from both sides (as in
+/// [`laps_by_fold_arithmetic`]), so the core is `width − 2·o_k` across, and another lap is made
+/// while twice its inward step `n·L − overlap` fits in that.
+fn laps_by_width_arithmetic(n: u32, d_w: f64, l: f64, overlap: f64, width: f64) -> u32 {
+    let step = f64::from(n) * l - overlap;
+    let mut laps = 1;
+    let mut offset = d_w + f64::from(n - 1) * l;
+    while 2.0 * step < width - 2.0 * offset {
+        offset += step;
+        laps += 1;
+    }
+    laps
+}
+
+/// field-polygon with two to five robots (`mission.fold_test = "width"`: its corners have radius
+/// 0). Its wing is 30 across: two robots' inner tracks at 6 then 14 leave a core 18 then 2
+/// across, against the 16 a next lap needs: two laps; three to five robots leave 10, 2 and −6
+/// after lap 1: one lap. Measured (docs/coverage.md): 93.9 / 17.0 %, 93.4 / 24.0 %,
+/// 98.3 / 34.2 %, 99.0 / 53.6 % (four and five robots touch the boundary in the corners).
+#[test]
+fn field_polygon_with_two_to_five_robots() {
+    let least = [0.93, 0.92, 0.97, 0.97];
+    let most_overlap = [0.21, 0.26, 0.37, 0.56];
+    for n in 2..=5_u32 {
+        let (scenario, _) =
+            load("field-polygon", &[format!("formation.followers={}", n - 1)], None).expect("built-in");
+        let m = run(scenario);
+        let c = m.coverage.expect("coverage");
+        let laps = segments(&c, "lap ") as u32;
+        assert_eq!(laps, laps_by_width_arithmetic(n, 2.0, 4.0, 0.0, 30.0), "n = {n}: {:?}", c.progress);
+        assert_eq!(segments(&c, "done"), 1, "n = {n}: the mission ends");
+        let k = (n - 2) as usize;
+        let covered = c.covered_fraction.expect("region");
+        assert!(covered >= least[k], "n = {n}: covered {covered}");
+        assert!(c.overlap_fraction < most_overlap[k], "n = {n}: overlap {}", c.overlap_fraction);
+    }
+    assert_eq!(laps_by_width_arithmetic(2, 2.0, 4.0, 0.0, 30.0), 2);
+}
+
+/// Regression (issue 8): the step into a next lap was a fixed quarter turn, which on a curved
+/// field ends outside the last lap's inner track (forward along the tangent is outward of the
+/// curve); the leader then servoed the track from outside and pushed the formation against the
+/// boundary. A circle of radius 30 with three robots: inner tracks at 10 and 22, then 34 would
+/// fold, so two laps; lap 2 covers the next band (64 % → 96 %, measured), without collisions.
+#[test]
+fn issue_8_next_lap_steps_in_inside_the_track_on_a_circle() {
+    let circle = [
+        "wall={shape=\"circle\", center=[0.0, 0.0], radius=30.0}".to_string(),
+        "leader.start=[-28.0, 0.0, -1.5707963267948966]".to_string(),
+    ];
+    let (scenario, _) = load("field-ellipse", &circle, None).expect("valid");
+    let m = run(scenario);
+    let c = m.coverage.expect("coverage");
+    assert_eq!(segments(&c, "lap ") as u32, laps_by_fold_arithmetic(3, 2.0, 4.0, 0.0, 30.0));
+    assert_eq!(segments(&c, "lap "), 2, "{:?}", c.progress);
+    let lap2 = &c.progress[1];
+    assert_eq!(lap2.segment, "lap 2");
+    assert!(lap2.covered_fraction.unwrap() > 0.95 && lap2.overlap_fraction < 0.13, "{lap2:?}");
+    assert_eq!((m.wall_collisions, m.robot_collisions), (0, 0));
+}
+
+/// Regression (issue 8): a later lap ended only back at the point where the step in handed over
+/// to the servo, a full turn later — a point off the lap's path, so the leader went round twice.
+/// It now starts once the leader has settled on the track: field-ellipse with two robots goes
+/// round its 30 × 15 second lap (~150 long at speed 1) once, in under 200 s (300 before).
+#[test]
+fn issue_8_later_lap_goes_round_once() {
+    let (scenario, _) = load("field-ellipse", &["formation.followers=1".into()], None).expect("built-in");
+    let c = run(scenario).coverage.expect("coverage");
+    let (lap1, lap2) = (&c.progress[0], &c.progress[1]);
+    assert_eq!((lap1.segment.as_str(), lap2.segment.as_str()), ("lap 1", "lap 2"));
+    assert!(lap2.t - lap1.t < 200.0, "lap 2 took {} s", lap2.t - lap1.t);
+    assert!(lap2.overlap_fraction < 0.1, "{lap2:?}");
+}
+
+/// Regression (issue 8): after a far pass the U-turn (away from the followers) was followed by
+/// another far pass instead of a near one, so from pass 3 on the leader servoed the wrong track
+/// (field-ellipse, two robots, one lap: 97.6 % covered but 32.7 % overlap, never done). Now the
+/// passes alternate and the mission ends: measured 97.3 % and 7.7 % after four passes.
+#[test]
+fn issue_8_passes_alternate_after_a_far_u_turn() {
+    let set = ["formation.followers=1".to_string(), "mission.max_laps=1".to_string()];
+    let (scenario, _) = load("field-ellipse", &set, None).expect("built-in");
+    let c = run(scenario).coverage.expect("coverage");
+    assert!(segments(&c, "pass ") >= 4, "{:?}", c.progress);
+    assert_eq!(segments(&c, "done"), 1, "{:?}", c.progress);
+    assert!(c.covered_fraction.unwrap() >= 0.95, "{:?}", c.covered_fraction);
+    assert!(c.overlap_fraction < 0.10, "{}", c.overlap_fraction);
+}
+
 /// field-polygon (L-shaped, 3075): the lap turns on the spot in the concave corners and
-/// backtracks round the convex one, and one pass along the bottom is all the depth check allows
-/// (measured: 88.2 % covered, 25.2 % overlap; docs/coverage.md says why).
+/// backtracks round the convex one (lap 1: 75 % covered, 20 % overlap), and one pass along the
+/// core's long bottom part is all the depth check allows; the core's upper-left block stays
+/// missed (measured: 93.4 % covered, 24.0 % overlap; docs/coverage.md says why).
 #[test]
 fn field_polygon_numbers() {
     let (scenario, _) = load("field-polygon", &[], None).expect("built-in");
     let m = run(scenario);
     let c = m.coverage.expect("coverage");
     assert!((c.region_area.unwrap() - 3075.0).abs() <= 250.0 * 0.1, "{:?}", c.region_area);
-    assert!(c.covered_fraction.unwrap() > 0.85, "{:?}", c.covered_fraction);
-    assert!(c.overlap_fraction < 0.3, "{}", c.overlap_fraction);
+    assert!(c.covered_fraction.unwrap() > 0.92, "{:?}", c.covered_fraction);
+    assert!(c.overlap_fraction < 0.26, "{}", c.overlap_fraction);
     let segments: Vec<&str> = c.progress.iter().map(|s| s.segment.as_str()).collect();
     assert_eq!(segments, ["lap 1", "pass 1", "done", "end"]);
+    assert_eq!((m.wall_collisions, m.robot_collisions), (0, 0));
 }

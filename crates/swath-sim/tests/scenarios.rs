@@ -672,6 +672,20 @@ fn bad_coverage_and_mission_keys_name_the_field() {
         bad(BASE, &[field, "mission.kind=\"field\"", "mission.max_laps=0"]),
         "mission.max_laps = 0: must be in 1..=1000"
     );
+    assert_eq!(
+        bad(BASE, &[field, "mission.kind=\"field\"", "coverage.tool_width=3.0", "mission.overlap=2.5"]),
+        "mission.overlap = 2.5: must be >= 0 and < formation.spacing (2): later laps and passes \
+         servo the last track at formation.spacing − mission.overlap"
+    );
+    assert_eq!(
+        bad(BASE, &[field, "mission.kind=\"field\"", "mission.max_laps=1001"]),
+        "mission.max_laps = 1001: must be in 1..=1000"
+    );
+    // A field too small for one lap of the formation: 60 across, and 80 followers 2 apart
+    // (plus the leader's distance and half a tool) do not fit.
+    let msg = bad(BASE, &[field, "mission.kind=\"field\"", "formation.followers=80"]);
+    assert!(msg.starts_with("formation.followers = 80: must be <= "), "{msg}");
+    assert!(msg.contains("the field is 60 across at its narrowest"), "{msg}");
     // A region too large for the raster cap at this cell size names the cell size it needs.
     let big = "wall={shape=\"circle\", center=[0.0, 10.0], radius=1000.0}";
     let msg = bad(BASE, &[big, "coverage.region=\"wall\"", "coverage.cell=0.01"]);

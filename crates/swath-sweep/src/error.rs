@@ -55,6 +55,17 @@ pub enum SweepError {
         /// Why, and what to do.
         message: String,
     },
+    /// The sweep was asked to stop (`SweepOptions::stop`) before every run had a record; the
+    /// records made so far are kept, and the same sweep resumes from them.
+    #[error("{}: interrupted with {done} of {total} runs recorded; run the same command again to resume", .dir.display())]
+    Interrupted {
+        /// The sweep folder.
+        dir: PathBuf,
+        /// Runs of the shard with a record.
+        done: u64,
+        /// Runs of the shard.
+        total: u64,
+    },
     /// A file could not be read or written.
     #[error("{}: {source}", .path.display())]
     Io {
@@ -93,7 +104,9 @@ impl SweepError {
             | SweepError::Folder { .. } => true,
             // An experiment file that does not exist is bad input too.
             SweepError::Io { source, .. } => source.kind() == std::io::ErrorKind::NotFound,
-            SweepError::Parquet { .. } | SweepError::ThreadPool { .. } => false,
+            SweepError::Parquet { .. } | SweepError::ThreadPool { .. } | SweepError::Interrupted { .. } => {
+                false
+            }
         }
     }
 

@@ -22,7 +22,7 @@
 //! let experiment = Experiment::from_toml_str(text, "doc", Path::new("."), "doc.toml")?;
 //! assert_eq!(experiment.runs(), 4);
 //! let out = tempfile::tempdir()?;
-//! let options = SweepOptions { threads: 2, shard: Shard::ALL };
+//! let options = SweepOptions { threads: 2, shard: Shard::ALL, stop: None };
 //! let summary = sweep(&experiment, out.path(), &options, &|_| {})?;
 //! assert_eq!((summary.runs, summary.failed), (4, 0));
 //! let csv = std::fs::read_to_string(out.path().join("results.csv"))?;

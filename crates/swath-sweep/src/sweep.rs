@@ -18,6 +18,7 @@
 use std::fs;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -44,14 +45,19 @@ pub const PARQUET_FILE: &str = "results.parquet";
 pub const TIMINGS_FILE: &str = "timings.csv";
 /// Totals of the last invocation.
 pub const TIMING_FILE: &str = "timing.json";
+/// The lock a sweep or merge holds on its output folder while it writes there (removed at the end).
+pub const LOCK_FILE: &str = ".swath-sweep.lock";
 
 /// How a sweep runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub struct SweepOptions {
     /// Worker threads, >= 1.
     pub threads: usize,
     /// The part of the runs to do.
     pub shard: Shard,
+    /// When set (by a signal handler, say), no further run starts: the runs in flight finish
+    /// and are recorded, and the sweep returns [`SweepError::Interrupted`] without tables.
+    pub stop: Option<&'static AtomicBool>,
 }
 
 /// What a sweep reports as it goes, for a progress bar.
@@ -160,7 +166,7 @@ pub fn sweep(
     options: &SweepOptions,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SweepSummary, SweepError> {
-    prepare_folder(experiment, out)?;
+    let _lock = prepare_folder(experiment, out)?;
     // From here on, the experiment as run: what a merge of this folder will read.
     let experiment = Experiment::load(&out.join(EXPERIMENT_FILE))?;
     let selected: Vec<u64> = options.shard.runs(experiment.runs()).collect();
@@ -174,7 +180,11 @@ pub fn sweep(
         .build()
         .map_err(|e| SweepError::ThreadPool { threads, message: e.to_string() })?;
     let start = Instant::now();
+    let stopped = || options.stop.is_some_and(|s| s.load(Ordering::Relaxed));
     let work = |&run: &u64| -> Result<(), SweepError> {
+        if stopped() {
+            return Ok(());
+        }
         let record = run_one(&experiment, run);
         let path = record_path(out, run);
         let mut json = serde_json::to_vec(&record)
@@ -186,6 +196,16 @@ pub fn sweep(
     };
     pool.install(|| pending.par_iter().with_max_len(1).try_for_each(work))?;
     let wall_clock_seconds = start.elapsed().as_secs_f64();
+    if stopped() {
+        let done = selected.iter().filter(|&&r| record_path(out, r).is_file()).count() as u64;
+        if done < selected.len() as u64 {
+            return Err(SweepError::Interrupted {
+                dir: out.to_path_buf(),
+                done,
+                total: selected.len() as u64,
+            });
+        }
+    }
 
     let (mut written, failed) = write_tables(&experiment, &[out.to_path_buf()], out, &selected)?;
     let timing = serde_json::json!({
@@ -217,7 +237,7 @@ pub fn sweep(
 /// could lose the last records, which a rerun makes again), and syncing every run would cost
 /// the sweep a disk flush per run.
 fn write_record(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    use std::sync::atomic::{AtomicU64, Ordering};
+    use std::sync::atomic::AtomicU64;
     static SERIAL: AtomicU64 = AtomicU64::new(0);
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let serial = SERIAL.fetch_add(1, Ordering::Relaxed);
@@ -229,8 +249,52 @@ fn write_record(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     result.map_err(SweepError::io(path))
 }
 
-/// Makes `out` a sweep folder of `experiment`, or checks that it is one.
-fn prepare_folder(experiment: &Experiment, out: &Path) -> Result<(), SweepError> {
+/// An exclusive lock on a sweep folder ([`LOCK_FILE`]): a second sweep or merge into the same
+/// folder is refused while one runs, instead of racing it on the tables. An advisory `flock`,
+/// so it dies with the process: a killed sweep leaves no stale lock, only the file, which the
+/// next one reuses.
+struct FolderLock {
+    path: PathBuf,
+    /// Held open: closing it releases the lock.
+    _file: Option<fs::File>,
+}
+
+impl FolderLock {
+    fn take(out: &Path) -> Result<FolderLock, SweepError> {
+        let path = out.join(LOCK_FILE);
+        let file = fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(SweepError::io(&path))?;
+        match file.try_lock() {
+            Ok(()) => Ok(FolderLock { path, _file: Some(file) }),
+            Err(fs::TryLockError::WouldBlock) => Err(SweepError::Folder {
+                dir: out.to_path_buf(),
+                message: "another swath sweep or merge is writing to this folder; wait for it to finish \
+                          or choose another --out"
+                    .into(),
+            }),
+            // A file system without locks (some network mounts): go on unlocked, as before.
+            Err(fs::TryLockError::Error(e)) if e.kind() == std::io::ErrorKind::Unsupported => {
+                Ok(FolderLock { path, _file: None })
+            }
+            Err(fs::TryLockError::Error(e)) => Err(SweepError::Io { path, source: e }),
+        }
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        // Removed while still held, so no other sweep can have taken it in between.
+        let _ = fs::remove_file(&self.path);
+    }
+}
+
+/// Makes `out` a sweep folder of `experiment`, or checks that it is one, and locks it for the
+/// caller until the returned guard is dropped.
+fn prepare_folder(experiment: &Experiment, out: &Path) -> Result<FolderLock, SweepError> {
     let as_run = experiment.as_run_toml();
     let folder = |message: &str| SweepError::Folder { dir: out.to_path_buf(), message: message.to_owned() };
     let experiment_path = out.join(EXPERIMENT_FILE);
@@ -248,7 +312,7 @@ fn prepare_folder(experiment: &Experiment, out: &Path) -> Result<(), SweepError>
         let entries = fs::read_dir(out).map_err(|_| folder("exists and is not a folder"))?;
         for entry in entries.flatten() {
             let name = entry.file_name().to_string_lossy().into_owned();
-            if name != RUNS_DIR && name != SCENARIO_FILE && !name.contains(".partial-") {
+            if name != RUNS_DIR && name != SCENARIO_FILE && name != LOCK_FILE && !name.contains(".partial-") {
                 return Err(folder(
                     "exists and is not a sweep folder (no experiment.toml); choose another --out or remove it",
                 ));
@@ -257,6 +321,7 @@ fn prepare_folder(experiment: &Experiment, out: &Path) -> Result<(), SweepError>
     }
     let runs = out.join(RUNS_DIR);
     fs::create_dir_all(&runs).map_err(SweepError::io(&runs))?;
+    let lock = FolderLock::take(out)?;
     // Temporaries of a killed sweep (their records are made again).
     if let Ok(entries) = fs::read_dir(&runs) {
         for entry in entries.flatten() {
@@ -272,7 +337,7 @@ fn prepare_folder(experiment: &Experiment, out: &Path) -> Result<(), SweepError>
     if !experiment_path.is_file() {
         write_atomic(&experiment_path, as_run.as_bytes()).map_err(SweepError::io(&experiment_path))?;
     }
-    Ok(())
+    Ok(lock)
 }
 
 /// Writes the tables of `runs` into `out`, reading each run's record from the first folder of
@@ -389,7 +454,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError> {
             ),
         });
     }
-    prepare_folder(&experiment, out)?;
+    let _lock = prepare_folder(&experiment, out)?;
     for &run in &runs {
         let target = record_path(out, run);
         if target.is_file() {

@@ -14,6 +14,9 @@
 //! values too large for that. Smooth signals sampled finely have small deltas: a robot's `x`
 //! at 1e-4 resolution takes about two bytes a sample.
 
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD;
+
 /// Largest `|k|` allowed, so that deltas, zigzag and the `+ 1` stay below 2⁵³.
 const MAX_QUANTA: f64 = (1u64 << 50) as f64;
 
@@ -59,12 +62,12 @@ pub fn encode_series(values: impl IntoIterator<Item = Option<f64>>, q: f64) -> S
         };
         push_varint(&mut bytes, code);
     }
-    base64(&bytes)
+    STANDARD.encode(&bytes)
 }
 
 /// Decodes base64 text written by [`encode_series`] with quantum `q`.
 pub fn decode_series(text: &str, q: f64) -> Result<Vec<Option<f64>>, DecodeError> {
-    let bytes = unbase64(text)?;
+    let bytes = STANDARD.decode(text).map_err(|_| DecodeError::NotBase64)?;
     let mut out = Vec::new();
     let mut prev = 0i64;
     let mut i = 0;
@@ -122,60 +125,15 @@ fn push_varint(out: &mut Vec<u8>, mut v: u64) {
     }
 }
 
-const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-/// Standard base64 with padding.
-pub fn base64(bytes: &[u8]) -> String {
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let n = chunk.iter().enumerate().fold(0u32, |n, (i, &b)| n | u32::from(b) << (16 - 8 * i));
-        for i in 0..4 {
-            if i <= chunk.len() {
-                out.push(char::from(ALPHABET[(n >> (18 - 6 * i) & 63) as usize]));
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
-/// The bytes of standard base64 text with padding.
-pub fn unbase64(text: &str) -> Result<Vec<u8>, DecodeError> {
-    let text = text.as_bytes();
-    if !text.len().is_multiple_of(4) {
-        return Err(DecodeError::NotBase64);
-    }
-    let mut out = Vec::with_capacity(text.len() / 4 * 3);
-    for (c, chunk) in text.chunks(4).enumerate() {
-        let last = (c + 1) * 4 == text.len();
-        let pad = chunk.iter().rev().take_while(|&&b| b == b'=').count();
-        if pad > 2 || (pad > 0 && !last) {
-            return Err(DecodeError::NotBase64);
-        }
-        let mut n = 0u32;
-        for (i, &b) in chunk[..4 - pad].iter().enumerate() {
-            let v = ALPHABET.iter().position(|&a| a == b).ok_or(DecodeError::NotBase64)? as u32;
-            n |= v << (18 - 6 * i);
-        }
-        out.extend_from_slice(&n.to_be_bytes()[1..4 - pad]);
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn base64_round_trips_every_length() {
-        for len in 0..10 {
-            let bytes: Vec<u8> = (0..len).map(|i| (i * 97 + 13) as u8).collect();
-            assert_eq!(unbase64(&base64(&bytes)).unwrap(), bytes);
-        }
-        assert_eq!(base64(b"Man"), "TWFu");
-        assert_eq!(base64(b"Ma"), "TWE=");
-        assert_eq!(unbase64("TW=u"), Err(DecodeError::NotBase64));
+    fn text_that_is_not_base64_is_an_error() {
+        assert_eq!(decode_series("TW=u", 1e-4), Err(DecodeError::NotBase64));
+        assert_eq!(decode_series("TWF", 1e-4), Err(DecodeError::NotBase64));
+        assert_eq!(decode_series("", 1e-4), Ok(vec![]));
     }
 
     #[test]

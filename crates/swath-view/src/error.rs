@@ -3,6 +3,8 @@
 use std::io;
 use std::path::{Path, PathBuf};
 
+pub use swath_sim::csv_reader::CsvErrorKind;
+use swath_sim::csv_reader::ReadError;
 use swath_sim::scenario::ScenarioError;
 use swath_sim::wall::WallError;
 
@@ -120,89 +122,14 @@ impl ViewError {
     }
 }
 
-/// What is wrong with a line of a CSV file.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum CsvErrorKind {
-    /// The first line is not the expected header.
-    #[error("header {found:?}, expected {expected:?}")]
-    BadHeader {
-        /// The header the file must have.
-        expected: String,
-        /// The first line found (empty for an empty file), cut to 200 characters.
-        found: String,
-    },
-    /// A row with the wrong number of cells.
-    #[error("{found} cells, expected {expected}")]
-    CellCount {
-        /// Cells in the header.
-        expected: usize,
-        /// Cells in the row.
-        found: usize,
-    },
-    /// A cell that must hold a number is empty.
-    #[error("empty, expected a number")]
-    Empty,
-    /// A cell that is not a number.
-    #[error("{text:?} is not a number")]
-    NotANumber {
-        /// The cell, cut to 40 characters.
-        text: String,
-    },
-    /// A cell holding an infinite or NaN value (a run never writes one).
-    #[error("{text:?} is not finite")]
-    NotFinite {
-        /// The cell.
-        text: String,
-    },
-    /// A number too large in magnitude to be a position, time or error of a run.
-    #[error("{text:?} is beyond ±{max:e}")]
-    TooLarge {
-        /// The cell, cut to 40 characters.
-        text: String,
-        /// The largest magnitude accepted, [`crate::MAX_CSV_VALUE`].
-        max: f64,
-    },
-    /// A robot number outside the scenario's robots.
-    #[error("robot {text:?}: must be an integer in 1..={robots}")]
-    BadRobot {
-        /// The cell, cut to 40 characters.
-        text: String,
-        /// Number of robots in the scenario.
-        robots: usize,
-    },
-    /// A time earlier than the row before it (rows are written in time order).
-    #[error("time {t} is before the previous row's {previous}")]
-    TimeBackwards {
-        /// The time of this row, seconds.
-        t: f64,
-        /// The time of the row before, seconds.
-        previous: f64,
-    },
-    /// A `debug.csv` kind other than `hit`, `vv` and `path`.
-    #[error("{text:?}: must be hit, vv or path")]
-    BadKind {
-        /// The cell, cut to 40 characters.
-        text: String,
-    },
-    /// A `debug.csv` index that is not a small non-negative integer.
-    #[error("{text:?}: must be an integer in 0..={max}")]
-    BadIndex {
-        /// The cell, cut to 40 characters.
-        text: String,
-        /// The largest index accepted.
-        max: u32,
-    },
-    /// An empty `events.csv` event.
-    #[error("empty, expected an event name")]
-    EmptyEvent,
-    /// A line longer than [`crate::MAX_CSV_LINE`] bytes.
-    #[error("line longer than {max} bytes")]
-    LineTooLong {
-        /// The limit, bytes.
-        max: usize,
-    },
-    /// A line that is not UTF-8.
-    #[error("not UTF-8 text")]
-    NotUtf8,
+/// The reader's errors keep their place among [`ViewError`]'s variants: a missing file is
+/// [`ViewError::Missing`] (with this crate's hint), a malformed line [`ViewError::Csv`].
+impl From<ReadError> for ViewError {
+    fn from(e: ReadError) -> ViewError {
+        match e {
+            ReadError::Missing { path } => ViewError::Missing { path },
+            ReadError::Io { path, source } => ViewError::Io { path, source },
+            ReadError::Csv { path, line, column, kind } => ViewError::Csv { path, line, column, kind },
+        }
+    }
 }

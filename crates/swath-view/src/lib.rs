@@ -32,7 +32,6 @@
 
 mod anim;
 pub mod codec;
-mod csv;
 mod error;
 pub mod html;
 mod raster;
@@ -44,12 +43,12 @@ pub use anim::{
     DEFAULT_GIF_SECONDS, GifOptions, GifSummary, MAX_GIF_FPS, MAX_GIF_FRAMES, MAX_GIF_WIDTH, MIN_GIF_WIDTH,
     write_gif,
 };
-pub use csv::{MAX_LINE as MAX_CSV_LINE, MAX_VALUE as MAX_CSV_VALUE};
 pub use error::{CsvErrorKind, ViewError};
 pub use run::{
     Debug, DebugKind, DebugRow, ERROR_COLUMNS, ErrorSeries, Event, MAX_DEBUG_INDEX, MAX_DEBUG_ROWS,
     MAX_EVENTS, MAX_FRAMES, MAX_POSE_SAMPLES, MAX_WALL_POINTS, Pose, Run, WallPart, load,
 };
+pub use swath_sim::csv_reader::{MAX_LINE as MAX_CSV_LINE, MAX_VALUE as MAX_CSV_VALUE};
 
 /// What [`write_view`] wrote.
 #[derive(Debug, Clone, PartialEq, Eq)]

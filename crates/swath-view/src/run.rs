@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use swath_sim::scenario::{LeaderMode, Scenario};
 use swath_sim::wall::Wall;
 
-use crate::csv::{CsvReader, short};
 use crate::error::{CsvErrorKind, ViewError};
+use swath_sim::csv_reader::{CsvReader, short};
 
 /// Robot-samples (one robot at one recorded time) kept at most: beyond, every k-th recorded time
 /// is kept, k a power of two. 250 000 keeps a 3-robot run whole up to 83 000 recorded steps and
@@ -332,7 +332,7 @@ fn read_trajectory(path: &Path, run: &mut Run, budget_times: usize) -> Result<()
         let pose = Pose { x: rec.number(2)?, y: rec.number(3)?, phi: rec.number(4)? };
         rec.number(5)?;
         rec.number(6)?;
-        if advance(&mut previous, t, |kind| rec.error(0, kind))? {
+        if advance(&mut previous, t, |kind| rec.error(0, kind).into())? {
             let index = run.recorded_times;
             run.recorded_times += 1;
             kept = index.is_multiple_of(run.stride);
@@ -404,7 +404,7 @@ fn read_errors(path: &Path, run: &mut Run) -> Result<(), ViewError> {
         let t = rec.number(0)?;
         let robot = rec.robot(1, run.robots)?;
         let values = [rec.optional(2)?, rec.optional(3)?, rec.optional(4)?, rec.optional(5)?];
-        let Some(k) = cursor.find(t, |kind| rec.error(0, kind))? else { continue };
+        let Some(k) = cursor.find(t, |kind| rec.error(0, kind).into())? else { continue };
         for (slot, v) in series[robot - 1].iter_mut().zip(values) {
             if let Some(v) = v {
                 slot.get_or_insert_with(|| vec![None; n])[k] = Some(v);
@@ -429,7 +429,7 @@ fn read_frames(path: &Path, run: &mut Run) -> Result<(), ViewError> {
     while let Some(rec) = csv.next_record(&FRAMES_HEADER, false)? {
         let t = rec.number(0)?;
         let pose = Pose { x: rec.number(1)?, y: rec.number(2)?, phi: rec.number(3)? };
-        advance(&mut previous, t, |kind| rec.error(0, kind))?;
+        advance(&mut previous, t, |kind| rec.error(0, kind).into())?;
         if run.frame_count.is_multiple_of(run.frame_stride) {
             run.frames.push((t, pose));
             if run.frames.len() > MAX_FRAMES {
@@ -449,7 +449,7 @@ fn read_events(path: &Path, run: &mut Run) -> Result<(), ViewError> {
         let robot = rec.robot(1, run.robots)?;
         let name = rec.text(2);
         if name.is_empty() {
-            return Err(rec.error(2, CsvErrorKind::EmptyEvent));
+            return Err(rec.error(2, CsvErrorKind::EmptyEvent).into());
         }
         if run.events.len() < MAX_EVENTS {
             run.events.push(Event { t, robot, name: name.chars().take(200).collect() });
@@ -470,12 +470,12 @@ fn read_debug(path: &Path, run: &Run) -> Result<Debug, ViewError> {
             "hit" => DebugKind::Hit,
             "vv" => DebugKind::VirtualVehicle,
             "path" => DebugKind::Path,
-            other => return Err(rec.error(2, CsvErrorKind::BadKind { text: short(other) })),
+            other => return Err(rec.error(2, CsvErrorKind::BadKind { text: short(other) }).into()),
         };
         let index = rec.index(3, MAX_DEBUG_INDEX)?;
         let (x, y) = (rec.number(4)?, rec.number(5)?);
         debug.total_rows += 1;
-        let Some(step) = cursor.find(t, |kind| rec.error(0, kind))? else { continue };
+        let Some(step) = cursor.find(t, |kind| rec.error(0, kind).into())? else { continue };
         if !step.is_multiple_of(debug.stride) {
             continue;
         }

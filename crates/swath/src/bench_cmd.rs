@@ -20,12 +20,16 @@ pub struct BenchArgs {
     /// Control steps of each simulation (default: the size of each workload).
     #[arg(long, conflicts_with = "quick", value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
     steps: Option<u64>,
-    /// Simulations of W2 (formations, at most 100), W3 (chains) and W4 (runs).
+    /// Simulations of W2 (formations of its crowd, at most 100), W3 (chains) and W4 (runs).
     #[arg(long, conflicts_with = "quick", value_parser = clap::value_parser!(u32).range(1..))]
     count: Option<u32>,
     /// Tiny sizes, for a smoke test: the figures mean little.
     #[arg(long)]
     quick: bool,
+    /// W2 only: record every 100th step of the crowd into this folder (trajectory.csv,
+    /// errors.csv, frames.csv, events.csv), inside the measured time: the memory figure.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
     /// Where to write the figures as JSON.
     #[arg(long, default_value = "bench.json")]
     out: PathBuf,
@@ -41,6 +45,9 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
             None => bail!("--workload {}: must be W1, W2, W3, W4 or all", args.workload),
         }
     };
+    if args.record.is_some() && workloads != [Workload::W2] {
+        bail!("--record: only W2 records (every 100th step); add --workload W2");
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     writeln!(out, "swath bench on {cores} cores ({})", cpu_model().unwrap_or_else(|| "unknown CPU".into()))?;
     let mut figures = Vec::new();
@@ -56,7 +63,11 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
             if w.is_parallel() { args.threads.iter().map(|&n| n as usize).collect() } else { vec![1] };
         threads.dedup();
         for n in threads {
-            let figure = bench::run(w, size, n).with_context(|| format!("benchmark {}", w.name()))?;
+            let figure = match &args.record {
+                Some(dir) => bench::run_recording(w, size, n, dir),
+                None => bench::run(w, size, n),
+            }
+            .with_context(|| format!("benchmark {}", w.name()))?;
             print_figure(out, &figure, cores)?;
             figures.push(figure);
         }
@@ -132,6 +143,21 @@ fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn record_is_refused_for_other_workloads() {
+        let args = BenchArgs {
+            workload: "W3".into(),
+            threads: vec![1],
+            steps: Some(2),
+            count: Some(1),
+            quick: false,
+            record: Some(PathBuf::from("unused")),
+            out: PathBuf::from("unused.json"),
+        };
+        let e = run(args, &mut Vec::new()).unwrap_err();
+        assert!(format!("{e:#}").contains("--record: only W2 records"), "{e:#}");
+    }
 
     #[test]
     fn size_and_json_keys() {

@@ -121,6 +121,9 @@ enum Cmd {
 /// Exit code for bad input (a scenario or flag that does not validate), as clap uses.
 const EXIT_BAD_INPUT: u8 = 2;
 
+/// Exit code of a sweep stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports Ctrl-C).
+const EXIT_INTERRUPTED: u8 = 130;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli, &mut io::stdout().lock()) {
@@ -154,7 +157,19 @@ fn main() -> ExitCode {
                         )
                     )
             });
-            ExitCode::from(if bad_input { EXIT_BAD_INPUT } else { 1 })
+            let interrupted = err.chain().any(|e| {
+                matches!(
+                    e.downcast_ref::<swath_sweep::SweepError>(),
+                    Some(swath_sweep::SweepError::Interrupted { .. })
+                )
+            });
+            ExitCode::from(if interrupted {
+                EXIT_INTERRUPTED
+            } else if bad_input {
+                EXIT_BAD_INPUT
+            } else {
+                1
+            })
         }
     }
 }
@@ -183,9 +198,10 @@ fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             let (scenario, as_run) = scenario::load(&source, &overrides, seed)?;
             let dir = dir.unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
             let name = scenario.name.clone();
+            let mission = scenario.mission.is_some();
             let result = run_to_dir_with(scenario, &as_run, &dir, RunOptions { debug })
                 .with_context(|| format!("running {name}"))?;
-            print_summary(out, &result)?;
+            print_summary(out, &result, mission)?;
         }
         Cmd::Plot { run_dir, out: dir } => {
             let dir = dir.unwrap_or_else(|| run_dir.clone());
@@ -258,15 +274,28 @@ fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_summary(out: &mut impl Write, r: &swath_sim::record::RunOutput) -> io::Result<()> {
+/// The run's summary. On a coverage `mission` the leader servoes virtual walls (recorded tracks)
+/// after lap 1, so its error against the real wall (`errors.csv`'s `wall_err`) says nothing
+/// about its servoing there: the line is left out, and the mission's coverage says how it did.
+fn print_summary(out: &mut impl Write, r: &swath_sim::record::RunOutput, mission: bool) -> io::Result<()> {
     let m = &r.metrics;
     writeln!(out, "{}: {} steps, {} robots -> {}", m.scenario, m.steps, m.robots, r.dir.display())?;
-    if let Some(w) = m.leader.wall_err {
-        writeln!(
+    match m.leader.wall_err {
+        Some(w) if !mission => writeln!(
             out,
             "  leader  wall error after {} s: max {:.3e}, rms {:.3e}; {} frame switches, {} lost-contact events",
             m.settle_time, w.max, w.rms, m.leader.frame_switches, m.leader.lost_contact_events
-        )?;
+        )?,
+        Some(_) => writeln!(
+            out,
+            "  leader  servoes recorded tracks after lap 1 (its error against the boundary does not \
+             apply); {} frame switches, {} lost-contact events",
+            m.leader.frame_switches, m.leader.lost_contact_events
+        )?,
+        None => {}
+    }
+    if let Some(c) = &m.coverage {
+        print_coverage(out, c)?;
     }
     for f in &m.followers {
         let settle = f.settle_time.map_or("never".to_string(), |t| format!("{t:.2} s"));
@@ -281,4 +310,47 @@ fn print_summary(out: &mut impl Write, r: &swath_sim::record::RunOutput) -> io::
         "  {:.3e} robot-steps/s ({:.2} s wall clock)",
         r.timing.robot_steps_per_second, r.timing.wall_clock_seconds
     )
+}
+
+/// Covered and overlapping area (inside the region when there is one), missed area, swath width
+/// achieved against the ideal, path length, time, and the mission's progress.
+fn print_coverage(out: &mut impl Write, c: &swath_sim::coverage::CoverageMetrics) -> io::Result<()> {
+    let pct = |f: f64| format!("{:.1} %", 100.0 * f);
+    match (c.covered_fraction, c.region_area, c.region_uncovered_area) {
+        (Some(f), Some(region), Some(missed)) => writeln!(
+            out,
+            "  coverage {} of the field ({:.1}), {} of it twice or more; missed {missed:.1}",
+            pct(f),
+            region,
+            pct(c.overlap_fraction)
+        )?,
+        _ => writeln!(
+            out,
+            "  coverage {:.1} area covered, {} of it twice or more (no region of interest)",
+            c.covered_area,
+            pct(c.overlap_fraction)
+        )?,
+    }
+    let t95 = c.time_to_95.map_or(String::new(), |t| format!(", 95 % at {t:.1} s"));
+    writeln!(
+        out,
+        "           swath width {:.2} (ideal {}), path length {:.1} (all robots), time {} s{t95}",
+        c.swath_width, c.ideal_swath_width, c.total_path_length, c.time
+    )?;
+    let steps: Vec<String> = c
+        .progress
+        .iter()
+        .filter(|s| s.segment != "end")
+        .map(|s| match s.covered_fraction {
+            Some(f) => format!("{} {} at {:.0} s", s.segment, pct(f), s.t),
+            None => format!("{} at {:.0} s", s.segment, s.t),
+        })
+        .collect();
+    if !steps.is_empty() {
+        writeln!(out, "           by segment: {}", steps.join(", "))?;
+    }
+    if c.truncated {
+        writeln!(out, "           the raster was truncated: sweeps beyond its 4096 tiles were dropped")?;
+    }
+    Ok(())
 }

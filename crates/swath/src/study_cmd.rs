@@ -57,7 +57,11 @@ pub fn study(args: StudyArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let origin = format!("experiments/{name}.toml");
     let experiment = Experiment::from_toml_str(text, name, Path::new("."), &origin)?;
     let dir = args.out.unwrap_or_else(|| PathBuf::from("studies").join(name));
-    let options = SweepOptions { threads: sweep_cmd::threads(args.threads), shard: Shard::ALL };
+    let options = SweepOptions {
+        threads: sweep_cmd::threads(args.threads),
+        shard: Shard::ALL,
+        stop: Some(sweep_cmd::stop_on_signals()?),
+    };
     let summary = sweep_cmd::run_with_progress(&experiment, &dir, &options, &format!("swath study {name}"))?;
     let csv = std::fs::read_to_string(dir.join(swath_sweep::sweep::CSV_FILE))
         .with_context(|| format!("reading {}", dir.display()))?;

@@ -2,7 +2,8 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -41,6 +42,25 @@ pub fn threads(asked: Option<u32>) -> usize {
     asked.map_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()), |n| n as usize)
 }
 
+/// The flag that SIGINT (Ctrl-C) and SIGTERM (what Slurm sends at a job's time limit) set: a
+/// sweep then starts no further run, lets the runs in flight finish and be recorded, and exits
+/// with [`swath_sweep::SweepError::Interrupted`]. A second signal exits at once, with status
+/// 130, as an unhandled one would. Installed once per process.
+pub fn stop_on_signals() -> anyhow::Result<&'static AtomicBool> {
+    static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    if let Some(stop) = STOP.get() {
+        return Ok(stop);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // The exit is registered first, so it sees the flag before the first signal sets it.
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))
+            .context("installing the signal handler")?;
+        signal_hook::flag::register(signal, Arc::clone(&stop)).context("installing the signal handler")?;
+    }
+    Ok(STOP.get_or_init(|| stop))
+}
+
 /// Runs `swath sweep`.
 pub fn sweep(args: SweepArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let shard = match &args.shard {
@@ -49,7 +69,7 @@ pub fn sweep(args: SweepArgs, out: &mut impl Write) -> anyhow::Result<()> {
     };
     let experiment = Experiment::load(&args.experiment)?;
     let dir = args.out.unwrap_or_else(|| PathBuf::from("sweeps").join(&experiment.name));
-    let options = SweepOptions { threads: threads(args.threads), shard };
+    let options = SweepOptions { threads: threads(args.threads), shard, stop: Some(stop_on_signals()?) };
     let summary = run_with_progress(&experiment, &dir, &options, "swath sweep")?;
     print_summary(out, &experiment.name, &dir, &summary, shard)
 }

@@ -697,3 +697,30 @@ fn plot_draws_a_run_and_refuses_a_non_run() {
     let err = String::from_utf8(bad.stderr).unwrap();
     assert!(err.starts_with("error: ") && err.lines().count() == 1, "{err}");
 }
+
+/// `swath run` prints the coverage summary (covered and overlap %, missed area, swath width
+/// against the ideal, path length, time, coverage by segment); on a field mission it leaves out
+/// the leader's error against the boundary, which it stops servoing after lap 1 (it read ~13
+/// there: the distance to the boundary while servoing the lap's inner track).
+#[test]
+fn run_prints_the_coverage_summary_and_no_boundary_error_on_a_mission() {
+    let dir = tmp();
+    let o = swath(dir.path(), &["run", "field-ellipse", "--out", "f"]);
+    ok(&o);
+    let text = stdout(&o);
+    assert!(!text.contains("wall error"), "{text}");
+    assert!(text.contains("servoes recorded tracks after lap 1"), "{text}");
+    // 97.7 % and 9.2 % measured (docs/coverage.md); the ideal swath (n − 1)·L + w = 12.
+    assert!(text.contains("coverage 97.") && text.contains("of the field (3141.1)"), "{text}");
+    assert!(
+        text.contains("(ideal 12)") && text.contains("path length") && text.contains("time 600 s"),
+        "{text}"
+    );
+    assert!(text.contains("by segment: lap 1 64.6 % at 194 s, pass 1"), "{text}");
+    // A run without a mission keeps its wall-error line and reports areas without a region.
+    let o = swath(dir.path(), &["run", "straight-wall", "--out", "s"]);
+    ok(&o);
+    let text = stdout(&o);
+    assert!(text.contains("leader  wall error after"), "{text}");
+    assert!(text.contains("(no region of interest)") && !text.contains("by segment"), "{text}");
+}

@@ -161,7 +161,8 @@ fn three_shards_merged_equal_the_unsharded_sweep_on_one_and_two_threads() {
 }
 
 /// Kills a sweep with `signal` once a few runs are recorded, checks that nothing is
-/// half-written, reruns it, and compares with an uninterrupted sweep.
+/// half-written, reruns it, and compares with an uninterrupted sweep. SIGINT is caught (the
+/// sweep stops between runs); SIGKILL cannot be.
 fn killed_and_resumed_equals_uninterrupted(signal: &str) {
     let tmp = tempfile::tempdir().unwrap();
     // 400 runs of 1 000 steps: seconds on one thread, so the signal lands mid-sweep.
@@ -175,10 +176,10 @@ fn killed_and_resumed_equals_uninterrupted(signal: &str) {
     ok(&["sweep", exp, "--out", reference.to_str().unwrap(), "--threads", "2"]);
 
     let out = tmp.path().join("out");
-    let mut child = swath()
+    let child = swath()
         .args(["sweep", exp, "--out", out.to_str().unwrap(), "--threads", "1"])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     let records = |dir: &Path| -> usize {
@@ -192,9 +193,17 @@ fn killed_and_resumed_equals_uninterrupted(signal: &str) {
     }
     let killed = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
     assert!(killed.success());
-    let status = child.wait().unwrap();
-    assert!(!status.success(), "the sweep was killed before it finished ({signal})");
+    let output = child.wait_with_output().unwrap();
+    assert!(!output.status.success(), "the sweep was killed before it finished ({signal})");
     let done = records(&out);
+    if signal == "-INT" {
+        // Caught: the run in flight is finished and recorded, and the sweep says how to resume.
+        assert_eq!(output.status.code(), Some(130));
+        let err = String::from_utf8_lossy(&output.stderr);
+        let expected =
+            format!("interrupted with {done} of 400 runs recorded; run the same command again to resume");
+        assert!(err.contains(&expected), "{err}");
+    }
     assert!((3..400).contains(&done), "{done} records");
     // Nothing half-written: no table yet, and every record is whole.
     assert!(!out.join("results.csv").exists());
@@ -299,6 +308,36 @@ fn bad_experiment_files_name_the_key_and_write_nothing() {
     assert_eq!(r.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&r.stderr).contains("holds another experiment"));
     assert_eq!(csv(&out.join("results.csv")).1.len(), 1);
+}
+
+/// A sweep into a folder that another sweep holds (here: this test holding its lock) is refused
+/// and changes nothing; once the lock is released the same sweep runs, and leaves no lock file.
+#[test]
+fn a_second_sweep_into_a_busy_folder_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = write(
+        tmp.path(),
+        "e.toml",
+        "scenario = \"straight-wall\"\nset = [\"duration=1.0\", \"metrics.settle_time=0.5\"]\n",
+    );
+    let out = tmp.path().join("out");
+    let args = ["sweep", exp.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    ok(&args);
+    let before = tables(&out);
+    let lock_path = out.join(".swath-sweep.lock");
+    assert!(!lock_path.exists(), "the lock file is removed when the sweep ends");
+    let held = fs::File::create(&lock_path).unwrap();
+    held.try_lock().unwrap();
+    for args in [&args[..], &["merge", out.to_str().unwrap(), "--out", out.to_str().unwrap()]] {
+        let r = run(args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(err.contains("another swath sweep or merge is writing to this folder"), "{err}");
+        assert_eq!(tables(&out), before);
+    }
+    drop(held);
+    ok(&args);
+    assert_eq!(tables(&out), before);
 }
 
 /// The smallest built-in study runs and draws its figure (the others take longer than a test

@@ -34,8 +34,8 @@ use swath_core::servo::ServoParams;
 
 pub use error::ScenarioError;
 pub use raw::{
-    RawActuatorPreset, RawActuators, RawCoverage, RawFault, RawFaultKind, RawFormation, RawGains,
-    RawIntegration, RawLeader, RawLeaderMode, RawMetrics, RawMission, RawMissionKind, RawRegion,
+    RawActuatorPreset, RawActuators, RawCoverage, RawFault, RawFaultKind, RawFoldTest, RawFormation,
+    RawGains, RawIntegration, RawLeader, RawLeaderMode, RawMetrics, RawMission, RawMissionKind, RawRegion,
     RawSaturation, RawScenario, RawSide, RawWall,
 };
 pub use raw_sensing::{
@@ -96,8 +96,22 @@ pub struct Scenario {
 pub struct MissionSpec {
     /// Width by which each swath overlaps the previous one, length; in [0, tool width).
     pub overlap: f64,
-    /// Most laps before the back-and-forth passes; in 1..=1000 (default 1).
+    /// Most laps before the back-and-forth passes; in 1..=1000 (default 1000: as many as the
+    /// fold test allows).
     pub max_laps: u32,
+    /// When the next lap would fold (default [`FoldTest::Curvature`]).
+    pub fold_test: FoldTest,
+}
+
+/// When the next lap of a field mission would fold (`mission.fold_test`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum FoldTest {
+    /// Beyond the last lap's inner track's smallest radius of curvature, or too wide for the
+    /// core: smooth boundaries.
+    Curvature,
+    /// Too wide for the core only: polygonal boundaries.
+    Width,
 }
 
 /// A fault injected at a time: what a robustness study switches on.

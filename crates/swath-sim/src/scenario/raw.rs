@@ -160,6 +160,21 @@ pub enum RawMissionKind {
     Field,
 }
 
+/// When the next lap would fold (`mission.fold_test`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RawFoldTest {
+    /// The next lap's inward offset would exceed the smallest radius of curvature of the last
+    /// lap's inner track (`b²/a` for an ellipse's boundary), or it would not fit across the
+    /// core. For smooth boundaries.
+    Curvature,
+    /// Only the width: the next lap would not fit across the core (twice its inward offset
+    /// beyond the core's narrowest width). For polygonal boundaries, whose corners have radius
+    /// 0 (the curvature test would refuse every second lap) while inward offsets of their
+    /// straight sides only shrink.
+    Width,
+}
+
 /// A coverage mission (`[mission]`): needs a servoing leader, a closed wall and coverage on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -167,15 +182,21 @@ pub struct RawMission {
     /// "field".
     pub kind: RawMissionKind,
     /// Width by which each lap's or pass's swath overlaps the previous one, length; >= 0 and
-    /// < coverage.tool_width. Default 0 (swaths abut): a margin against odometry drift.
+    /// < coverage.tool_width and < formation.spacing. Default 0 (swaths abut): a margin against
+    /// odometry drift.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "f64", extend("minimum" = 0))]
     pub overlap: Option<f64>,
-    /// Most laps before the passes, integer in 1..=1000. Default 1. Laps go on until this many
-    /// or until the next would fold; the transition into a second lap is not reliable yet.
+    /// Most laps before the passes, integer in 1..=1000. Default 1000: laps go on inward until
+    /// the next would fold (its inward offset beyond the last lap's inner track's smallest
+    /// radius of curvature) or until this many.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schemars(with = "i64", range(min = 1, max = 1000))]
     pub max_laps: Option<i64>,
+    /// When the next lap would fold: "curvature" (default) or "width".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(with = "RawFoldTest")]
+    pub fold_test: Option<RawFoldTest>,
 }
 
 /// What breaks in a fault.

@@ -6,8 +6,8 @@ use swath_core::servo::ServoParams;
 
 use super::raw::*;
 use super::{
-    ActuatorSpec, Fault, FaultKind, FormationSpec, Integration, LeaderMode, LeaderSpec, MetricsSpec,
-    MissionSpec, Saturation, Scenario, ScenarioError, ScriptedCommand, ServoSpec,
+    ActuatorSpec, Fault, FaultKind, FoldTest, FormationSpec, Integration, LeaderMode, LeaderSpec,
+    MetricsSpec, MissionSpec, Saturation, Scenario, ScenarioError, ScriptedCommand, ServoSpec,
 };
 use crate::coverage::{CoverageSpec, MAX_TILES, TILE};
 use crate::wall::{Wall, WallShape};
@@ -158,7 +158,7 @@ impl RawScenario {
         let mission = self
             .mission
             .as_ref()
-            .map(|m| mission(m, &leader, coverage.as_ref(), built_wall.as_ref()))
+            .map(|m| mission(m, &leader, &formation, coverage.as_ref(), built_wall.as_ref()))
             .transpose()?;
 
         Ok(Scenario {
@@ -568,27 +568,32 @@ fn coverage(
     Ok(Some(CoverageSpec { tool_width, cell, region }))
 }
 
+/// Most laps of a field mission (`mission.max_laps`), also its default: the fold test ends the
+/// laps long before on any field that fits in a raster.
+const MAX_LAPS: i64 = 1000;
+
 fn mission(
     raw: &RawMission,
     leader: &LeaderSpec,
+    formation: &FormationSpec,
     coverage: Option<&CoverageSpec>,
     wall: Option<&Wall>,
 ) -> Result<MissionSpec> {
     let RawMissionKind::Field = raw.kind;
-    if !matches!(leader.mode, LeaderMode::Servo(_)) {
+    let LeaderMode::Servo(servo) = &leader.mode else {
         return Err(ScenarioError::out_of_range(
             "mission.kind",
             "\"field\"",
             "a servoing leader (leader.mode = \"servo\")",
         ));
-    }
-    if !wall.is_some_and(Wall::is_closed) {
+    };
+    let Some(wall) = wall.filter(|w| w.is_closed()) else {
         return Err(ScenarioError::out_of_range(
             "mission.kind",
             "\"field\"",
             "a closed wall (ellipse, circle or closed polyline): the field's boundary",
         ));
-    }
+    };
     let Some(coverage) = coverage else {
         return Err(ScenarioError::out_of_range("mission.kind", "\"field\"", "coverage.enabled = true"));
     };
@@ -600,6 +605,70 @@ fn mission(
             format!(">= 0 and < coverage.tool_width ({})", coverage.tool_width),
         ));
     }
-    let max_laps = integer("mission.max_laps", raw.max_laps.unwrap_or(1), 1, 1000)? as u32;
-    Ok(MissionSpec { overlap, max_laps })
+    if overlap >= formation.spacing {
+        return Err(ScenarioError::out_of_range(
+            "mission.overlap",
+            overlap,
+            format!(
+                ">= 0 and < formation.spacing ({}): later laps and passes servo the last track at \
+                 formation.spacing − mission.overlap",
+                formation.spacing
+            ),
+        ));
+    }
+    let max_laps = integer("mission.max_laps", raw.max_laps.unwrap_or(MAX_LAPS), 1, MAX_LAPS)? as u32;
+    // The formation must fit across the field on its first lap: from the boundary, the leader's
+    // distance, the formation's width and the innermost robot's half tool.
+    let width = 2.0 * inradius(wall);
+    let reach = |followers: f64| {
+        servo.params.wall_distance + followers * formation.spacing + 0.5 * coverage.tool_width
+    };
+    if reach(formation.followers as f64) > width {
+        let most = ((width - reach(0.0)) / formation.spacing).floor();
+        let allowed = format!(
+            "<= {} (the field is {} across at its narrowest: leader.wall_distance + followers · \
+             formation.spacing + coverage.tool_width / 2 must not exceed it)",
+            most.max(0.0),
+            (10.0 * width).floor() / 10.0
+        );
+        return Err(ScenarioError::out_of_range("formation.followers", formation.followers, allowed));
+    }
+    let fold_test = match raw.fold_test.unwrap_or(RawFoldTest::Curvature) {
+        RawFoldTest::Curvature => FoldTest::Curvature,
+        RawFoldTest::Width => FoldTest::Width,
+    };
+    Ok(MissionSpec { overlap, max_laps, fold_test })
+}
+
+/// Radius of the largest circle inside a closed wall, length unit: exact for circles and
+/// ellipses (the smaller semi-axis); else sampled on a 128 × 128 grid over the bounding box
+/// (an underestimate by at most a grid step's half-diagonal).
+fn inradius(wall: &Wall) -> f64 {
+    match wall.shape() {
+        WallShape::Ellipse { semi_axes, .. } => semi_axes.x.min(semi_axes.y),
+        WallShape::Circle { radius, .. } => *radius,
+        _ => {
+            const N: usize = 128;
+            let outline = wall.outline();
+            let (lo, hi) = outline.iter().fold(
+                (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY)),
+                |(lo, hi), p| {
+                    (Vec2::new(lo.x.min(p.x), lo.y.min(p.y)), Vec2::new(hi.x.max(p.x), hi.y.max(p.y)))
+                },
+            );
+            let mut best = 0.0_f64;
+            for i in 0..N {
+                for j in 0..N {
+                    let p = Vec2::new(
+                        lo.x + (hi.x - lo.x) * (i as f64 + 0.5) / N as f64,
+                        lo.y + (hi.y - lo.y) * (j as f64 + 0.5) / N as f64,
+                    );
+                    if wall.contains(p) == Some(true) {
+                        best = best.max(wall.distance(p));
+                    }
+                }
+            }
+            best
+        }
+    }
 }

@@ -54,7 +54,9 @@ pub mod relative;
 
 pub use link::{Link, LinkParams};
 pub use odometry::{Odometry, OdometryParams};
-pub use range::{Mount, Preset, RangeFinder, RangeParams, RangeRing, RangeSpec, RayWorld, Response};
+pub use range::{
+    BodyGrid, Mount, Preset, RangeFinder, RangeParams, RangeRing, RangeSpec, RayWorld, Response,
+};
 pub use relative::{
     RangeBearing, RelativeDevice, RelativeError, RelativeMode, RelativeParams, RelativeTarget, SampleHold,
     relative_error, true_relative,
@@ -133,8 +135,8 @@ pub fn true_alpha(predecessor: Pose, follower: Pose) -> f64 {
 
 /// The true geometry of one link `R_{i−1}`–`R_i` this period: what each robot's relative
 /// sensor reads without noise, and the `α_i` of the error files. The loop computes it once per
-/// link and period and shares it between the two sensors and the ground truth (two `atan2` and
-/// one `hypot` instead of four and three); each part equals, bit for bit, what
+/// link and period and shares it between the two sensors and the ground truth (one `atan`
+/// and one `hypot` instead of four `atan2` and three `hypot`); each part equals, bit for bit, what
 /// [`true_relative`] and [`true_alpha`] give.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkTruth {
@@ -151,15 +153,12 @@ impl LinkTruth {
     pub fn new(predecessor: Pose, follower: Pose) -> LinkTruth {
         let delta = predecessor.position() - follower.position();
         let range = delta.norm();
-        let theta = delta.angle();
+        // −delta is follower − predecessor exactly (IEEE subtraction is antisymmetric), and
+        // hypot ignores signs, so the range is the same one; its angle comes with delta's.
+        let (theta, theta_back) = delta.angle_and_opposite();
         LinkTruth {
             to_predecessor: RelativeMeasurement { range, bearing: wrap_angle(theta - follower.phi) },
-            // −delta is follower − predecessor exactly (IEEE subtraction is antisymmetric), and
-            // hypot ignores signs, so the range is the same one.
-            to_follower: RelativeMeasurement {
-                range,
-                bearing: wrap_angle((-delta).angle() - predecessor.phi),
-            },
+            to_follower: RelativeMeasurement { range, bearing: wrap_angle(theta_back - predecessor.phi) },
             alpha: wrap_angle(predecessor.phi - theta - PI),
         }
     }

@@ -34,7 +34,7 @@ use swath_core::math::{Pose, Vec2, wrap_angle};
 use swath_core::servo::WallReturn;
 
 use crate::rng::{Device, Rng, stream};
-use crate::wall::Wall;
+use crate::wall::{NearScratch, NearWall, Wall};
 
 /// Where a range sensor sits on the body and where it points.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -165,9 +165,27 @@ impl RayWorld<'_> {
     /// frame) to the nearest wall or body hit within `max_range`; bodies only if
     /// `detect_robots`.
     pub fn cast(&self, origin: Vec2, angle: f64, max_range: f64, detect_robots: bool) -> Option<f64> {
-        let mut best = self.wall.and_then(|w| w.cast_ray(origin, angle, max_range));
+        self.cast_near(self.wall.map(NearWall::from).as_ref(), origin, angle, max_range, detect_robots)
+    }
+
+    /// [`RayWorld::cast`] with the wall as `wall` sees it (this world's wall, [`Wall::near`]
+    /// the ray's origin or whole), so the same bits. One direction serves the wall and the
+    /// bodies: [`Wall::cast_ray`] is [`Wall::cast_ray_toward`] at `Vec2::from_angle(angle)`.
+    fn cast_near(
+        &self,
+        wall: Option<&NearWall<'_>>,
+        origin: Vec2,
+        angle: f64,
+        max_range: f64,
+        detect_robots: bool,
+    ) -> Option<f64> {
+        if !angle.is_finite() {
+            // What `Wall::cast_ray` answers, and every body's `ray_disc` along a NaN direction.
+            return None;
+        }
+        let dir = Vec2::from_angle(angle);
+        let mut best = wall.and_then(|w| w.cast_ray_toward(origin, dir, max_range));
         if detect_robots && !self.bodies.is_empty() {
-            let dir = Vec2::from_angle(angle);
             for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
                 if Some(i) == self.skip {
                     continue;
@@ -181,6 +199,169 @@ impl RayWorld<'_> {
     }
 }
 
+/// A uniform grid of bodies' centres, rebuilt every period, so that a ring of a crowd tests
+/// the few bodies within its reach instead of every robot ([`BodyGrid::for_each_near`]).
+///
+/// Each body sits in the one square cell that holds its centre; the cells are stored as runs
+/// of one array (a counting sort by cell), so a rebuild is `O(bodies + cells)` without
+/// allocation once the arrays have grown. The grid covers the bodies' bounding box; the cell
+/// side is the one asked for, enlarged when the box would need more than
+/// [`BodyGrid::MAX_CELLS_PER_BODY`] cells per body (bodies spread far apart), so memory stays
+/// linear in the bodies whatever their spread. Results never depend on the cell size: only the
+/// work does (`crates/swath-sim/benches/step.rs`, `body_index`, compares cell sizes against a
+/// scan of every body).
+#[derive(Debug, Clone, Default)]
+pub struct BodyGrid {
+    /// Lower-left corner of cell (0, 0), world frame, length unit.
+    origin: Vec2,
+    /// Side of a cell, length unit.
+    cell: f64,
+    columns: usize,
+    rows: usize,
+    /// `starts[c]..starts[c + 1]` is cell `c`'s run in `entries` (cells in row-major order).
+    starts: Vec<u32>,
+    /// Body indices, grouped by cell; within a cell in increasing order.
+    entries: Vec<u32>,
+    /// Largest body radius, length unit.
+    max_radius: f64,
+    /// Scratch: each body's cell.
+    cell_of: Vec<u32>,
+}
+
+impl BodyGrid {
+    /// Most cells per body (and at least this many cells in all).
+    pub const MAX_CELLS_PER_BODY: usize = 4;
+
+    /// An empty grid ([`BodyGrid::rebuild`] fills it).
+    pub fn new() -> BodyGrid {
+        BodyGrid::default()
+    }
+
+    /// Side of a cell after the last rebuild, length unit.
+    pub fn cell_size(&self) -> f64 {
+        self.cell
+    }
+
+    /// Puts `bodies` (discs `(centre, radius)`, world frame, length unit) into cells of side
+    /// `cell` (length unit; a non-finite or non-positive value is taken as the bodies' spread).
+    ///
+    /// # Panics
+    /// If there are more than `u32::MAX` bodies.
+    pub fn rebuild(&mut self, bodies: &[(Vec2, f64)], cell: f64) {
+        assert!(u32::try_from(bodies.len()).is_ok(), "at most u32::MAX bodies in a grid");
+        let inf = f64::INFINITY;
+        let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
+        let mut max_radius = 0.0_f64;
+        for &(c, r) in bodies {
+            (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(c.x), lo.y.min(c.y), hi.x.max(c.x), hi.y.max(c.y));
+            max_radius = max_radius.max(r);
+        }
+        // min and max skip NaN: the box is empty (lo > hi) only without a body of finite centre.
+        if lo.x > hi.x || lo.y > hi.y {
+            (lo, hi) = (Vec2::ZERO, Vec2::ZERO);
+        }
+        let extent = (hi.x - lo.x).max(hi.y - lo.y);
+        let mut cell = if cell.is_finite() && cell > 0.0 { cell } else { extent.max(1.0) };
+        // Cell numbers are kept as u32.
+        let max_cells =
+            (Self::MAX_CELLS_PER_BODY * bodies.len()).clamp(Self::MAX_CELLS_PER_BODY, u32::MAX as usize);
+        let (mut columns, mut rows);
+        loop {
+            // Casts saturate: an enormous spread gives a huge count, and the loop enlarges cells.
+            columns = ((hi.x - lo.x) / cell) as usize + 1;
+            rows = ((hi.y - lo.y) / cell) as usize + 1;
+            if columns.saturating_mul(rows) <= max_cells {
+                break;
+            }
+            cell *= 2.0;
+        }
+        self.origin = lo;
+        self.cell = cell;
+        self.columns = columns;
+        self.rows = rows;
+        self.max_radius = max_radius;
+        let cells = columns * rows;
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
+        self.cell_of.clear();
+        for &(c, _) in bodies {
+            let k = self.cell_index(c);
+            self.cell_of.push(k as u32);
+            self.starts[k + 1] += 1;
+        }
+        for k in 0..cells {
+            self.starts[k + 1] += self.starts[k];
+        }
+        self.entries.clear();
+        self.entries.resize(bodies.len(), 0);
+        // Fill each cell's run from its start; `starts[k]` is then where run `k + 1` begins,
+        // and shifting back restores the starts.
+        for (i, &k) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.starts[k as usize];
+            self.entries[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        for k in (1..=cells).rev() {
+            self.starts[k] = self.starts[k - 1];
+        }
+        self.starts[0] = 0;
+    }
+
+    /// The cell of a point inside the grid's box (points outside are clamped to its edge).
+    fn cell_index(&self, p: Vec2) -> usize {
+        let (column, row) = self.cell_coordinates(p);
+        row * self.columns + column
+    }
+
+    /// Column and row of a point, clamped to the grid (NaN to 0).
+    fn cell_coordinates(&self, p: Vec2) -> (usize, usize) {
+        let column = ((p.x - self.origin.x) / self.cell).max(0.0) as usize;
+        let row = ((p.y - self.origin.y) / self.cell).max(0.0) as usize;
+        (column.min(self.columns - 1), row.min(self.rows - 1))
+    }
+
+    /// Calls `visit` once with the index (in `bodies`, the slice of the last rebuild) of every
+    /// body whose disc comes within `reach` (length unit) of `centre`: `|c − centre| ≤ reach + r`.
+    /// It may also visit a few bodies just beyond that (by a relative 10⁻⁹ of the distances
+    /// involved, for rounding), never miss one; the order is that of the cells, then of the
+    /// bodies in each.
+    pub fn for_each_near(
+        &self,
+        bodies: &[(Vec2, f64)],
+        centre: Vec2,
+        reach: f64,
+        mut visit: impl FnMut(usize),
+    ) {
+        if self.entries.is_empty() || reach.is_nan() || reach < 0.0 || !centre.is_finite() {
+            return;
+        }
+        let slack = 1e-9 * (reach + self.max_radius + centre.x.abs() + centre.y.abs());
+        let wide = reach + self.max_radius + slack;
+        let (x0, y0) =
+            ((centre.x - wide - self.origin.x) / self.cell, (centre.y - wide - self.origin.y) / self.cell);
+        let (x1, y1) =
+            ((centre.x + wide - self.origin.x) / self.cell, (centre.y + wide - self.origin.y) / self.cell);
+        if x1 < 0.0 || y1 < 0.0 || x0 >= self.columns as f64 || y0 >= self.rows as f64 {
+            return;
+        }
+        let (c0, r0) = (x0.max(0.0) as usize, y0.max(0.0) as usize);
+        let (c1, r1) = ((x1 as usize).min(self.columns - 1), (y1 as usize).min(self.rows - 1));
+        for row in r0..=r1 {
+            let first = row * self.columns;
+            // A row's cells c0..=c1 are one run of `entries`.
+            let run = self.starts[first + c0] as usize..self.starts[first + c1 + 1] as usize;
+            for &i in &self.entries[run] {
+                let Some(&(c, r)) = bodies.get(i as usize) else { continue };
+                let d = c - centre;
+                let limit = reach + r + slack;
+                if d.dot(d) <= limit * limit {
+                    visit(i as usize);
+                }
+            }
+        }
+    }
+}
+
 /// Distance along the ray `origin + t·dir` (`dir` a unit vector), `t >= 0`, to the first point
 /// of the disc of `radius` about `centre`: 0 if `origin` is inside the disc, `None` if the ray
 /// misses.
@@ -189,8 +370,24 @@ impl RayWorld<'_> {
 /// `c = |w|² − r²`. Written without cancellation: `b² − c = r² − |h|²` with `h = w − b·dir`
 /// the perpendicular offset, `c = (|w| − r)(|w| + r)`, and the near hit
 /// `c / (−b + √(b² − c))` instead of `−b − √(b² − c)`.
+///
+/// Most rays of a crowd miss most discs near them, so misses are decided first without the
+/// root of `|w|` (a `hypot`): an origin clearly outside the disc (`|w|² > r²` by a relative
+/// 10⁻¹², far above the rounding of `|w|²`, so `|w| > r` for certain and `c > 0`) heading away
+/// (`b ≥ 0`), or whose line passes outside it (`r² − |h|² < 0`), misses — exactly the cases the
+/// closed form below returns `None` for, so the results are the same bit for bit.
 pub fn ray_disc(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f64> {
     let w = origin - centre;
+    if w.dot(w) > radius * radius * (1.0 + 1e-12) {
+        let b = w.dot(dir);
+        if b >= 0.0 {
+            return None;
+        }
+        let h = w - dir * b;
+        if radius * radius - h.dot(h) < 0.0 {
+            return None;
+        }
+    }
     let n = w.norm();
     let c = (n - radius) * (n + radius);
     if c <= 0.0 {
@@ -237,6 +434,16 @@ impl RangeFinder {
     /// The true distance from the sensor to the nearest hit of its rays within `max_range`,
     /// for a robot at `pose` (world frame): what step 1 of the model starts from.
     pub fn true_distance(&self, world: &RayWorld<'_>, pose: Pose) -> Option<f64> {
+        self.true_distance_near(world, world.wall.map(NearWall::from).as_ref(), pose)
+    }
+
+    /// [`RangeFinder::true_distance`] with `world`'s wall as `wall` sees it (the same bits).
+    fn true_distance_near(
+        &self,
+        world: &RayWorld<'_>,
+        wall: Option<&NearWall<'_>>,
+        pose: Pose,
+    ) -> Option<f64> {
         let p = &self.params;
         let origin = if self.mount.position == Vec2::ZERO {
             pose.position()
@@ -245,13 +452,13 @@ impl RangeFinder {
         };
         let axis = pose.phi + self.mount.angle;
         if p.rays <= 1 {
-            return world.cast(origin, axis, p.max_range, p.detect_robots);
+            return world.cast_near(wall, origin, axis, p.max_range, p.detect_robots);
         }
         let step = p.aperture / f64::from(p.rays - 1);
         (0..p.rays)
             .filter_map(|j| {
                 let offset = -0.5 * p.aperture + step * f64::from(j);
-                world.cast(origin, axis + offset, p.max_range, p.detect_robots)
+                world.cast_near(wall, origin, axis + offset, p.max_range, p.detect_robots)
             })
             .min_by(f64::total_cmp)
     }
@@ -259,7 +466,18 @@ impl RangeFinder {
     /// This period's return for a robot at `pose` (world frame), drawing from `rng` (the
     /// stream of this sensor: [`Device::Range`]). See the module docs for the model.
     pub fn measure(&self, world: &RayWorld<'_>, pose: Pose, rng: &mut Rng) -> Option<WallReturn> {
-        let t = self.true_distance(world, pose)?;
+        self.measure_near(world, world.wall.map(NearWall::from).as_ref(), pose, rng)
+    }
+
+    /// [`RangeFinder::measure`] with `world`'s wall as `wall` sees it (the same bits).
+    fn measure_near(
+        &self,
+        world: &RayWorld<'_>,
+        wall: Option<&NearWall<'_>>,
+        pose: Pose,
+        rng: &mut Rng,
+    ) -> Option<WallReturn> {
+        let t = self.true_distance_near(world, wall, pose)?;
         let reading = self.reading(t, rng)?;
         let range = if self.along == 0.0 { reading } else { reading + self.along };
         Some(WallReturn { mount_angle: self.mount.angle, range })
@@ -333,6 +551,13 @@ pub struct RangeRing {
     order: Vec<usize>,
     /// Position of each sensor in `order`.
     rank: Vec<usize>,
+    /// `(cos, sin)` of each mount angle (libm's), for the weighted bearing of
+    /// [`RangeRing::estimate_relative`]: fixed, so computed once.
+    axes: Vec<(f64, f64)>,
+    /// Whether every sensor sits at the body centre, so all rays start at one point.
+    centred: bool,
+    /// Storage for the wall segments near the robot ([`Wall::near`]).
+    near: NearScratch,
 }
 
 impl RangeRing {
@@ -356,7 +581,18 @@ impl RangeRing {
         for (position, &k) in order.iter().enumerate() {
             rank[k] = position;
         }
-        RangeRing { readings: vec![None; sensors.len()], sensors, rngs, order, rank }
+        let axes = spec.mounts.iter().map(|m| (libm::cos(m.angle), libm::sin(m.angle))).collect();
+        let centred = spec.mounts.iter().all(|m| m.position == Vec2::ZERO);
+        RangeRing {
+            readings: vec![None; sensors.len()],
+            sensors,
+            rngs,
+            order,
+            rank,
+            axes,
+            centred,
+            near: NearScratch::default(),
+        }
     }
 
     /// The sensors, in mount order.
@@ -364,11 +600,34 @@ impl RangeRing {
         &self.sensors
     }
 
+    /// How far from the body centre a ray of the ring can hit, length unit: the longest range
+    /// plus the offset of that sensor's mount from the centre (the largest over the sensors; 0
+    /// for a ring without sensors). Nothing farther can change a reading.
+    pub fn reach(&self) -> f64 {
+        self.sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max)
+    }
+
+    /// Whether the ring's rays see robots' bodies ([`RangeParams::detect_robots`]).
+    pub fn detects_robots(&self) -> bool {
+        self.sensors.iter().any(|s| s.params.detect_robots)
+    }
+
     /// Measures every sensor for a robot at `pose` (world frame) and keeps the readings, which
     /// it returns: entry `k` is mount `k`'s return, `None` where it returned nothing.
+    ///
+    /// When every sensor sits at the centre, the wall's segments within the longest range are
+    /// found once for all the rays ([`Wall::near`]; the same bits as a cast per ray).
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
+        let wall = world.wall.map(|w| {
+            if self.centred {
+                let range = self.sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
+                w.near(pose.position(), range, &mut self.near)
+            } else {
+                NearWall::from(w)
+            }
+        });
         for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
-            *reading = sensor.measure(world, pose, rng);
+            *reading = sensor.measure_near(world, wall.as_ref(), pose, rng);
         }
         &self.readings
     }
@@ -421,9 +680,11 @@ impl RangeRing {
                 continue;
             }
             if let Some(r) = self.readings[k] {
+                // A reading's mount angle is its sensor's (RangeFinder::measure).
+                let (cos, sin) = self.axes[k];
                 let w = 1.0 / r.range.max(1e-12).powi(2);
-                sx += w * libm::cos(r.mount_angle);
-                sy += w * libm::sin(r.mount_angle);
+                sx += w * cos;
+                sy += w * sin;
             }
         }
         Some(RelativeMeasurement {

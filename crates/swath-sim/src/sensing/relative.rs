@@ -170,6 +170,13 @@ impl<T: Copy> SampleHold<T> {
         self.held
     }
 
+    /// Holds `value`, sampled at `t`, as [`sample`](Self::sample) does with a period of 0.
+    fn store(&mut self, t: f64, value: Option<T>) {
+        debug_assert!(self.period == 0.0);
+        self.held = value;
+        self.next = Some(t);
+    }
+
     /// The held value.
     pub fn held(&self) -> Option<T> {
         self.held
@@ -196,6 +203,9 @@ pub struct RelativeDevice {
     params: RelativeParams,
     sensor: RangeBearing,
     hold: SampleHold<RelativeMeasurement>,
+    /// A noiseless range-and-bearing sensor sampled every period (the ideal one): each call
+    /// is the truth through the sensor's limits, and the hold only records it.
+    every_period_noiseless: bool,
 }
 
 impl RelativeDevice {
@@ -205,6 +215,10 @@ impl RelativeDevice {
             params,
             sensor: RangeBearing::new(params),
             hold: SampleHold::new(params.update_period),
+            every_period_noiseless: params.mode == RelativeMode::RangeBearing
+                && params.range_noise == 0.0
+                && params.bearing_noise == 0.0
+                && params.update_period == 0.0,
         }
     }
 
@@ -234,6 +248,7 @@ impl RelativeDevice {
 
     /// [`measure`](Self::measure) given the target's true `(d, β)` from the observer (the loop
     /// shares one [`LinkTruth`](super::LinkTruth) per link); `target.position` is not used.
+    #[inline]
     pub fn measure_truth(
         &mut self,
         t: f64,
@@ -242,6 +257,13 @@ impl RelativeDevice {
         ring: Option<&RangeRing>,
         rng: &mut Rng,
     ) -> Option<RelativeMeasurement> {
+        if self.every_period_noiseless {
+            // What `sample` does here, without its tests: a hold of period 0 takes a fresh value
+            // at every call, and a sensor without noise draws nothing.
+            let m = self.sensor.measure_truth(truth, rng);
+            self.hold.store(t, m);
+            return m;
+        }
         self.sample(t, || truth, target, ring, rng)
     }
 
@@ -280,6 +302,30 @@ mod tests {
         }
         assert_eq!(fresh_at, [0, 4, 7, 10, 14]);
         assert_eq!(hold.held(), Some(14));
+    }
+
+    /// The ideal device's shortcut leaves it as the general path would: same values, same hold.
+    #[test]
+    fn noiseless_every_period_device_matches_the_general_path() {
+        let mut fast =
+            RelativeDevice::new(RelativeParams { max_range: 3.0, fov: 2.0, ..RelativeParams::IDEAL });
+        assert!(fast.every_period_noiseless);
+        let mut general = fast.clone();
+        general.every_period_noiseless = false;
+        let mut rng = crate::rng::stream(7, 2, crate::rng::Device::RelativeToPredecessor);
+        let target = RelativeTarget { position: Vec2::ZERO, radius: 0.1, expected_bearing: 1.0 };
+        for (k, (range, bearing)) in
+            [(1.0, 0.5), (3.5, 0.1), (2.0, -0.99), (2.0, 1.2), (f64::NAN, 0.0)].into_iter().enumerate()
+        {
+            let truth = RelativeMeasurement { range, bearing };
+            let t = 0.01 * k as f64;
+            let (a, b) = (
+                fast.measure_truth(t, truth, &target, None, &mut rng),
+                general.measure_truth(t, truth, &target, None, &mut rng),
+            );
+            assert_eq!(format!("{a:?}"), format!("{b:?}"));
+            assert_eq!(format!("{:?}", fast.hold), format!("{:?}", general.hold));
+        }
     }
 
     #[test]

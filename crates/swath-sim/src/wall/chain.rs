@@ -7,8 +7,10 @@
 //! epsilon, which misses short segments hit at a grazing angle; its BVH traversal also keeps
 //! only hits strictly closer than the range.)
 
+use parry2d_f64::bounding_volume::Aabb;
 use parry2d_f64::math::Vector;
-use parry2d_f64::query::{PointQuery, Ray};
+use parry2d_f64::partitioning::{BvhNode, TraversalAction};
+use parry2d_f64::query::{PointQuery, Ray, RayCast};
 use parry2d_f64::shape::Polyline;
 use swath_core::math::Vec2;
 
@@ -18,6 +20,37 @@ use super::ON_WALL_RELATIVE;
 /// vertex cannot slip between two segments by rounding.
 const VERTEX_SLACK: f64 = 1e-12;
 
+/// A segment of a chain near some point, with its leaf box in the chain's BVH.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearSegment {
+    a: Vec2,
+    b: Vec2,
+    /// `b − a`, and its [`parallel_tolerance`]: what [`ray_segment`] computes first.
+    e: Vec2,
+    parallel: f64,
+    /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
+    pa: Vec2,
+    pb: Vec2,
+    /// The BVH's box of this leaf, exactly as its traversal tests it.
+    aabb: Aabb,
+}
+
+/// A distance from a ray's line beyond which, when both ends of a segment of `near` lie on one
+/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray.
+///
+/// Why. With `α = d × (a − s)` and `β = d × (b − s)` as `ray_segment` rounds them (`s` the
+/// start), its parallel branch misses when `|α| > snap`, and its other branch computes
+/// `u = α/(α − β)` (to rounding `η` in `d × e ≈ β − α`): same-signed `α`, `β` put `u` below 0 or
+/// above 1 by `min(|α|, |β|)/|α − β|`, which exceeds the slack `1e-12` once `min(|α|, |β|)`
+/// exceeds `1e-12·|e| + 2|η|`. Every rounding here (of `a − s`, `a − centre`, the crosses,
+/// `s` itself) is a few ulps of the lengths involved, all within the sum bounded below;
+/// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch.
+pub(super) fn side_margin(near: &[NearSegment], centre: Vec2, snap: f64) -> f64 {
+    let l1 = |v: Vec2| v.x.abs() + v.y.abs();
+    let size = near.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + l1(s.e)));
+    1e-11 * (size + l1(centre) + snap + 1.0) + 3.0 * snap
+}
+
 /// A polyline, open or closed, with at least one segment and no zero-length segment.
 #[derive(Debug, Clone)]
 pub(super) struct Chain {
@@ -25,6 +58,8 @@ pub(super) struct Chain {
     closed: bool,
     /// On-wall band, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
+    /// Per segment, `b − a` and its [`parallel_tolerance`], for [`Chain::segments_near`].
+    edges: Vec<(Vec2, f64)>,
 }
 
 fn to_parry(v: Vec2) -> Vector {
@@ -58,9 +93,27 @@ fn project_on_segment(a: Vec2, b: Vec2, p: Vec2) -> Vec2 {
 /// `collinear`), at the nearer end ahead, or at 0 when the origin is on the segment.
 fn ray_segment(o: Vec2, d: Vec2, a: Vec2, b: Vec2, collinear: f64) -> Option<f64> {
     let e = b - a;
+    ray_segment_with(o, d, a, b, e, parallel_tolerance(e), collinear)
+}
+
+/// The bound on `|d × e|` below which [`ray_segment`] takes a ray as parallel to `e`.
+fn parallel_tolerance(e: Vec2) -> f64 {
+    1e-14 * e.norm()
+}
+
+/// [`ray_segment`] with `e = b − a` and its [`parallel_tolerance`] given (kept per segment).
+fn ray_segment_with(
+    o: Vec2,
+    d: Vec2,
+    a: Vec2,
+    b: Vec2,
+    e: Vec2,
+    parallel: f64,
+    collinear: f64,
+) -> Option<f64> {
     let w = a - o;
     let denom = d.cross(e);
-    if denom.abs() <= 1e-14 * e.norm() {
+    if denom.abs() <= parallel {
         if d.cross(w).abs() > collinear {
             return None;
         }
@@ -84,11 +137,28 @@ impl Chain {
             indices.push([n - 1, 0]);
         }
         let scale = points.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
-        Chain { polyline: Polyline::new(vertices, Some(indices)), closed, snap: ON_WALL_RELATIVE * scale }
+        let edges = indices
+            .iter()
+            .map(|&[i, j]| {
+                let e = points[j as usize] - points[i as usize];
+                (e, parallel_tolerance(e))
+            })
+            .collect();
+        Chain {
+            polyline: Polyline::new(vertices, Some(indices)),
+            closed,
+            snap: ON_WALL_RELATIVE * scale,
+            edges,
+        }
     }
 
     pub(super) fn is_closed(&self) -> bool {
         self.closed
+    }
+
+    /// The on-wall band, length units.
+    pub(super) fn snap(&self) -> f64 {
+        self.snap
     }
 
     fn segment(&self, i: u32) -> (Vec2, Vec2) {
@@ -114,6 +184,106 @@ impl Chain {
             let (a, b) = self.segment(i);
             ray_segment(start, dir, a, b, snap)
         })?;
+        Self::finish_cast(t, snap, max_range)
+    }
+
+    /// Replaces `out` with the segments whose BVH leaf box meets the square of half-side
+    /// `half_width` around `centre` (length units; parry's inclusive box test).
+    pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
+        out.clear();
+        let h = Vector::new(half_width, half_width);
+        let query = BvhNode::leaf(Aabb::new(to_parry(centre) - h, to_parry(centre) + h), 0);
+        self.polyline.bvh().traverse(|node| {
+            if !node.intersects(&query) {
+                return TraversalAction::Prune;
+            }
+            if let Some(i) = node.leaf_data() {
+                let (a, b) = self.segment(i);
+                // `b − a` of the same points as `segment` gives: the same bits.
+                let (e, parallel) = self.edges.get(i as usize).copied().unwrap_or_else(|| {
+                    let e = b - a;
+                    (e, parallel_tolerance(e))
+                });
+                out.push(NearSegment {
+                    a,
+                    b,
+                    e,
+                    parallel,
+                    pa: a - centre,
+                    pb: b - centre,
+                    aabb: node.aabb(),
+                });
+            }
+            TraversalAction::Continue
+        });
+    }
+
+    /// Half-side, length units, of a square around a ray origin that meets every BVH leaf box
+    /// [`Chain::cast_ray`] can visit for a ray of `max_range` from it (see
+    /// [`Chain::cast_ray_among`]).
+    pub(super) fn near_half_width(&self, origin: Vec2, max_range: f64) -> f64 {
+        // A visited box is entered at a parameter below `max_range + 2·snap` from the start,
+        // which is `snap` behind the origin; the slab test's rounding (a few ulps of that
+        // parameter) and the start's (an ulp of the origin) are far inside the margins.
+        (max_range + 4.0 * self.snap) * (1.0 + 1e-9) + 1e-12 * (1.0 + origin.x.abs() + origin.y.abs())
+    }
+
+    /// [`Chain::cast_ray`] among `near` only, or `None` when that cannot be decided there (then
+    /// ask [`Chain::cast_ray`]): `Some(answer)` is bit for bit the answer of [`Chain::cast_ray`].
+    ///
+    /// `near` must hold every segment whose leaf box meets the square of half-side
+    /// [`Chain::near_half_width`]`(origin, max_range)` around `origin` (more do no harm),
+    /// found from `origin` by [`Chain::segments_near`], and `side_margin` be [`side_margin`] of
+    /// them (or more).
+    ///
+    /// Why it is exact. parry's traversal ([`parry2d_f64::partitioning::Bvh::find_best`]) keeps
+    /// the least `t` below the running best (from `limit`) among the leaves it visits, and visits
+    /// a node unless its box's entry parameter `g` (the slab test) is not below the running best.
+    /// Every visited leaf has `g < limit`, so its box meets that square: it is in `near`. Let
+    /// `t*` be the least hit below `limit` in `near`, at a segment whose box has `g ≤ t*`. The
+    /// slab test is monotone in the box, so every ancestor of that leaf (a larger box) has an
+    /// entry parameter ≤ `g`, below the running best while that best exceeds `t*`: the leaf is
+    /// visited and parry's best is at most `t*`; it is at least `t*`, being one of `near`'s hits.
+    /// So parry returns `t*` (the value; which of equal hits does not matter). When no segment
+    /// of `near` hits below `limit`, no visited leaf does: parry finds nothing. Only when the
+    /// nearest hit lies outside its own box (rounding, or the vertex slack past an end) is the
+    /// traversal order needed, and this answers `None`.
+    pub(super) fn cast_ray_among(
+        &self,
+        near: &[NearSegment],
+        side_margin: f64,
+        origin: Vec2,
+        dir: Vec2,
+        max_range: f64,
+    ) -> Option<Option<f64>> {
+        let snap = self.snap;
+        let start = origin - dir * snap;
+        let limit = max_range + 2.0 * snap;
+        let mut best: Option<(f64, &NearSegment)> = None;
+        for s in near {
+            // Both ends beyond the margin on one side of the ray's line: `ray_segment` misses
+            // (see `side_margin`), so skip its divisions.
+            let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
+            if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
+                continue;
+            }
+            if let Some(t) = ray_segment_with(start, dir, s.a, s.b, s.e, s.parallel, snap)
+                && t < best.map_or(limit, |(b, _)| b)
+            {
+                best = Some((t, s));
+            }
+        }
+        let Some((t, s)) = best else { return Some(None) };
+        let ray = Ray::new(to_parry(start), to_parry(dir));
+        let g = s.aabb.cast_local_ray(&ray, limit, true)?;
+        if g > t {
+            return None;
+        }
+        Some(Self::finish_cast(t, snap, max_range))
+    }
+
+    /// From a hit `t` of the ray started `snap` behind the origin to the answer.
+    fn finish_cast(t: f64, snap: f64, max_range: f64) -> Option<f64> {
         // Within the on-wall band on either side of the origin: on the wall.
         let t = t - snap;
         let t = if t <= snap { 0.0 } else { t };

@@ -3,7 +3,7 @@
 
 use swath_core::math::{Vec2, wrap_angle};
 
-use super::{FAR, ON_WALL_RELATIVE};
+use super::{FAR, ON_WALL_RELATIVE, beyond_far};
 
 /// The ellipse `((x − cx)/a)² + ((y − cy)/b)² = 1`.
 #[derive(Debug, Clone)]
@@ -86,8 +86,8 @@ impl Conic {
     /// validated walls), which no scenario reaches.
     pub(super) fn closest_point(&self, p: Vec2) -> (Vec2, f64) {
         let mut rel = p - self.center;
-        let dist = rel.norm();
-        if dist > FAR {
+        if beyond_far(rel) {
+            let dist = rel.norm();
             // Scale each component first: `rel · (FAR/dist)` keeps huge components finite.
             rel = Vec2::new(rel.x / dist * FAR, rel.y / dist * FAR);
         }

@@ -1,0 +1,499 @@
+//! A crowd: many formations in one world, sharing one wall, whose rays see every robot.
+//!
+//! A [`Crowd`] is built from one validated [`Scenario`] per formation. They share the wall
+//! (built once: one acceleration structure), the control period, the duration, the motion
+//! model and the seed. Robots are numbered through the world: formation `k`'s robot `i`
+//! (1-based in its scenario) is robot `offset_k + i`, where `offset_k` counts the robots of the
+//! formations before it. That number names the robot's random streams
+//! ([`rng::stream`](crate::rng::stream)`(seed, robot, device)`), its rows in the observer's
+//! [`StepView`] and its events. Formation 0 is numbered as it would be alone, so with its
+//! own scenario and seed it draws the same numbers as a [`Simulation`](crate::sim::Simulation).
+//!
+//! # A period in phases
+//!
+//! 1. **Snapshot**: every robot's body `(centre, radius)` as it starts the period, in world
+//!    order, and a [`BodyGrid`] of them (rebuilt every period).
+//! 2. **Sense, control and move**, formation by formation, in parallel on the current rayon
+//!    pool: each ring sees the wall and the bodies of the snapshot within its reach (through
+//!    the grid; its own body excepted), each formation computes its commands, ground truth and
+//!    metrics exactly as alone, keeps the view of its rows, then moves (arcs, wall stops,
+//!    contacts within the formation). A formation reads nothing of the others but the
+//!    snapshot, so its move need not wait for the others' control: one parallel phase a period
+//!    (two, with a join between them, scaled 1.68× on 2 threads; see BENCHMARKS.md).
+//! 3. **Show**: the formations' control events, in formation order, then one [`StepView`] of
+//!    every robot between control and move ([`StepView::leader`] is `None`: a crowd shows no
+//!    leader's belief), then their move events in formation order: what the observer would
+//!    see if the phases ran one after the other.
+//! 4. **Contacts across formations**, from the new snapshot (which is the next period's): a
+//!    pair of robots of different formations that begins to overlap is an event
+//!    `robot_collision:<j>` of the lower-numbered robot and counts in
+//!    [`CrowdMetrics::cross_formation_collisions`]. Bodies are not pushed apart.
+//!
+//! Nothing a formation computes depends on how the formations are spread over threads, and
+//! events reach the observer in a fixed order, so a crowd gives the same bytes on any number
+//! of threads. A formation whose rings see no body of another formation behaves exactly as it
+//! would alone (same commands, errors and metrics, bit for bit): the only coupling is through
+//! the rays.
+//!
+//! ```
+//! use swath_sim::crowd::Crowd;
+//! use swath_sim::scenario::load_text;
+//!
+//! // Two copies of a scenario without a wall, the second 100 units up: too far apart to see
+//! // each other, so each behaves as it would alone.
+//! let text = |y: f64| format!(r#"
+//! name = "pair"
+//! duration = 2.0
+//! dt = 0.01
+//! [leader]
+//! mode = "scripted"
+//! start = [0.0, {y:?}, 0.0]
+//! commands = [[0.0, 1.0, 0.0]]
+//! [formation]
+//! followers = 2
+//! spacing = 2.0
+//! "#);
+//! let formations = [0.0, 100.0]
+//!     .map(|y| load_text(&text(y), &[], None).map(|(s, _)| s))
+//!     .into_iter()
+//!     .collect::<Result<Vec<_>, _>>()?;
+//! let metrics = Crowd::new(formations)?.run(&mut ())?;
+//! assert_eq!(metrics.robots, 6);
+//! assert_eq!(metrics.cross_formation_collisions, 0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use rayon::prelude::*;
+use serde::Serialize;
+use swath_core::math::{Pose, Vec2};
+
+use crate::metrics::Metrics;
+use crate::scenario::Scenario;
+use crate::sensing::BodyGrid;
+use crate::sim::{
+    ErrorRow, Formation, Neighbours, Observer, RobotRow, SimError, StepView, clearly_farther, ray_margin,
+};
+use crate::wall::Wall;
+
+/// Why a crowd could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CrowdError {
+    /// No formation was given.
+    #[error("formations: a crowd needs at least one formation")]
+    NoFormations,
+    /// A formation's scenario differs from the first one's where a crowd shares a value.
+    #[error(
+        "formations[{formation}].{field} = {value}: must equal formations[0].{field} = {expected} (a crowd shares it)"
+    )]
+    Mismatch {
+        /// Index of the formation, from 0.
+        formation: usize,
+        /// The scenario field.
+        field: &'static str,
+        /// Its value there.
+        value: String,
+        /// Formation 0's value.
+        expected: String,
+    },
+    /// A formation asks for something a crowd does not run.
+    #[error("formations[{formation}].{field}: {reason}")]
+    Unsupported {
+        /// Index of the formation, from 0.
+        formation: usize,
+        /// The scenario field.
+        field: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
+    /// More robots than a crowd can number (`u32::MAX`).
+    #[error("formations: {robots} robots in all: must be at most {max}")]
+    TooManyRobots {
+        /// Robots asked for.
+        robots: usize,
+        /// The most allowed.
+        max: usize,
+    },
+    /// The shared wall could not be built, or the simulation stopped.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+/// What a crowd's run measured: every formation's own metrics (as alone), and the contacts
+/// between formations.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrowdMetrics {
+    /// Robots in all formations.
+    pub robots: usize,
+    /// Control periods simulated.
+    pub steps: u64,
+    /// Times two robots of different formations began to overlap (contacts within a formation
+    /// count in its own `robot_collisions`).
+    pub cross_formation_collisions: u64,
+    /// Each formation's metrics, in order; robot numbers in them are the formation's own
+    /// (1 is its leader).
+    pub formations: Vec<Metrics>,
+}
+
+/// One formation of a crowd, and what it told its observer and showed of itself this period.
+struct Member {
+    formation: Formation,
+    /// What the formation told its observer while it sensed and controlled, and while it moved.
+    log: EventLog,
+    move_log: EventLog,
+    /// The formation's rows and errors between control and move: what the observer's view of
+    /// the period shows (the move runs in the same task, right after).
+    view_rows: Vec<RobotRow>,
+    view_errors: Vec<ErrorRow>,
+    /// The outcomes of the period's two parts, kept so that the first error in formation order
+    /// is the one returned, whatever the schedule (a control error before any move error).
+    controlled: Result<(), SimError>,
+    moved: Result<(), SimError>,
+}
+
+/// Many formations in one world with one wall (module docs).
+pub struct Crowd {
+    wall: Option<Wall>,
+    members: Vec<Member>,
+    /// Every robot's body `(centre, radius)`, world order, at the start of the period.
+    bodies: Vec<(Vec2, f64)>,
+    grid: BodyGrid,
+    /// Side of the grid's cells asked for, length unit.
+    cell: f64,
+    /// The formation of each robot (world order).
+    formation_of: Vec<u32>,
+    /// Scratch for the observer's view: every robot's row and errors.
+    rows: Vec<RobotRow>,
+    errors: Vec<ErrorRow>,
+    /// Pairs of robots of different formations in contact after the last move, sorted.
+    contacts: Vec<(usize, usize)>,
+    /// Scratch for this period's pairs.
+    contacts_now: Vec<(usize, usize)>,
+    cross_formation_collisions: u64,
+    step: u64,
+}
+
+impl Crowd {
+    /// Sets up one formation per scenario in one world.
+    ///
+    /// Every scenario must have formation 0's `wall`, `dt`, `steps` (its duration), `integration`
+    /// and `seed`; none may have a coverage `mission` (its streams are numbered per formation,
+    /// which a crowd cannot share yet). Each scenario's other settings (leader, formation,
+    /// sensing, actuators, faults, coverage raster, metrics) are its own.
+    pub fn new(formations: Vec<Scenario>) -> Result<Crowd, CrowdError> {
+        let first = formations.first().ok_or(CrowdError::NoFormations)?;
+        for (k, s) in formations.iter().enumerate().skip(1) {
+            let mismatch = |field, value: String, expected: String| CrowdError::Mismatch {
+                formation: k,
+                field,
+                value,
+                expected,
+            };
+            if s.wall != first.wall {
+                let describe =
+                    |w: &Option<_>| if w.is_some() { "a wall".to_owned() } else { "no wall".to_owned() };
+                let (value, expected) = if s.wall.is_some() && first.wall.is_some() {
+                    ("another wall".to_owned(), "its wall".to_owned())
+                } else {
+                    (describe(&s.wall), describe(&first.wall))
+                };
+                return Err(mismatch("wall", value, expected));
+            }
+            if s.dt.to_bits() != first.dt.to_bits() {
+                return Err(mismatch("dt", format!("{:?}", s.dt), format!("{:?}", first.dt)));
+            }
+            if s.steps != first.steps {
+                return Err(mismatch(
+                    "duration",
+                    format!("{:?}", s.duration),
+                    format!("{:?}", first.duration),
+                ));
+            }
+            if s.integration != first.integration {
+                return Err(mismatch(
+                    "integration",
+                    s.integration.name().to_owned(),
+                    first.integration.name().to_owned(),
+                ));
+            }
+            if s.seed != first.seed {
+                return Err(mismatch("seed", s.seed.to_string(), first.seed.to_string()));
+            }
+        }
+        if let Some(k) = formations.iter().position(|s| s.mission.is_some()) {
+            return Err(CrowdError::Unsupported {
+                formation: k,
+                field: "mission",
+                reason: "a crowd does not run coverage missions",
+            });
+        }
+        let robots: usize = formations.iter().map(|s| s.formation.followers + 1).sum();
+        let max = u32::MAX as usize;
+        if robots > max {
+            return Err(CrowdError::TooManyRobots { robots, max });
+        }
+        let wall = first.wall.as_ref().map(Wall::new).transpose().map_err(SimError::from)?;
+        let margin = wall.as_ref().map_or(0.0, ray_margin);
+        let mut offset = 0;
+        let mut formation_of = Vec::with_capacity(robots);
+        let members: Vec<Member> = formations
+            .into_iter()
+            .enumerate()
+            .map(|(k, scenario)| {
+                let n = scenario.formation.followers + 1;
+                let formation = Formation::new(scenario, wall.as_ref(), margin, offset);
+                offset += n;
+                formation_of.extend(std::iter::repeat_n(k as u32, n));
+                Member {
+                    formation,
+                    log: EventLog::default(),
+                    move_log: EventLog::default(),
+                    view_rows: Vec::new(),
+                    view_errors: Vec::new(),
+                    controlled: Ok(()),
+                    moved: Ok(()),
+                }
+            })
+            .collect();
+        // Cells as wide as the longest reach: a ring's query covers at most 3 × 3 cells (the
+        // bench `body_index` compares sizes). Without rings that see bodies, the contacts'
+        // reach (a body's diameter) sets it.
+        let reach = members.iter().map(|m| m.formation.body_reach()).fold(0.0, f64::max);
+        let max_radius = members.iter().flat_map(|m| m.formation.radii().iter().copied()).fold(0.0, f64::max);
+        let cell = reach.max(4.0 * max_radius);
+        let mut crowd = Crowd {
+            wall,
+            members,
+            bodies: Vec::with_capacity(robots),
+            grid: BodyGrid::new(),
+            cell,
+            formation_of,
+            rows: Vec::with_capacity(robots),
+            errors: Vec::with_capacity(robots),
+            contacts: Vec::new(),
+            contacts_now: Vec::new(),
+            cross_formation_collisions: 0,
+            step: 0,
+        };
+        crowd.snapshot();
+        Ok(crowd)
+    }
+
+    /// The shared wall, if any.
+    pub fn wall(&self) -> Option<&Wall> {
+        self.wall.as_ref()
+    }
+
+    /// Number of formations.
+    pub fn formation_count(&self) -> usize {
+        self.members.len()
+    }
+
+    /// Formation `k`'s scenario (`None` past the last formation).
+    pub fn scenario(&self, k: usize) -> Option<&Scenario> {
+        self.members.get(k).map(|m| m.formation.scenario())
+    }
+
+    /// Formation `k`'s robots' present state, leader first (`None` past the last formation).
+    pub fn formation_robots(&self, k: usize) -> Option<&[RobotRow]> {
+        self.members.get(k).map(|m| m.formation.rows())
+    }
+
+    /// Every robot's body `(centre, radius)` as it is now (world frame, length unit), in world
+    /// order: what the rings of the next period see.
+    pub fn bodies(&self) -> &[(Vec2, f64)] {
+        &self.bodies
+    }
+
+    /// Robots in all formations.
+    pub fn robot_count(&self) -> usize {
+        self.formation_of.len()
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.members.first().map_or(0.0, |m| m.formation.time())
+    }
+
+    /// True when the formations' duration has been simulated.
+    pub fn is_done(&self) -> bool {
+        self.members.first().is_none_or(|m| m.formation.is_done())
+    }
+
+    /// Runs one control period (the phases of the module docs), showing it to `observer`.
+    ///
+    /// Formations are sensed, controlled and moved in parallel on the current rayon pool (run
+    /// it inside `ThreadPool::install` to choose the threads); with one thread, in order.
+    pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
+        let t = self.time();
+        let wall = self.wall.as_ref();
+        let neighbours = Neighbours::Crowd { bodies: &self.bodies, grid: &self.grid };
+        // One parallel phase: each formation senses and controls (reading only the snapshot of
+        // every body, taken before), keeps the view of its rows, then moves. No formation reads
+        // another's state, so the moves need not wait for every formation's control; the
+        // observer still sees control events, the view and move events in that order.
+        for_each_member(&mut self.members, |m| {
+            m.controlled = m.formation.sense_and_control(wall, neighbours, &mut m.log);
+            if m.controlled.is_ok() {
+                m.view_rows.clear();
+                m.view_rows.extend_from_slice(m.formation.rows());
+                m.view_errors.clear();
+                m.view_errors.extend_from_slice(m.formation.errors());
+                m.moved = m.formation.advance(wall, &mut m.move_log);
+            }
+        });
+        first_error(&mut self.members, |m| &mut m.controlled)?;
+        replay(&mut self.members, |m| &mut m.log, observer)?;
+
+        self.rows.clear();
+        self.errors.clear();
+        for m in &self.members {
+            self.rows.extend_from_slice(&m.view_rows);
+            self.errors.extend_from_slice(&m.view_errors);
+        }
+        observer.on_step(&StepView {
+            step: self.step,
+            t,
+            robots: &self.rows,
+            errors: &self.errors,
+            leader: None,
+        })?;
+
+        first_error(&mut self.members, |m| &mut m.moved)?;
+        replay(&mut self.members, |m| &mut m.move_log, observer)?;
+
+        self.snapshot();
+        self.cross_formation_contacts(t, observer)?;
+        self.step += 1;
+        Ok(())
+    }
+
+    /// Runs to the end and returns the metrics.
+    pub fn run(mut self, observer: &mut dyn Observer) -> Result<CrowdMetrics, SimError> {
+        while !self.is_done() {
+            self.step(observer)?;
+        }
+        Ok(self.metrics())
+    }
+
+    /// Metrics so far.
+    pub fn metrics(&self) -> CrowdMetrics {
+        CrowdMetrics {
+            robots: self.robot_count(),
+            steps: self.step,
+            cross_formation_collisions: self.cross_formation_collisions,
+            formations: self.members.iter().map(|m| m.formation.metrics()).collect(),
+        }
+    }
+
+    /// Every robot's body as it is now, and the grid of them.
+    fn snapshot(&mut self) {
+        self.bodies.clear();
+        for m in &self.members {
+            let f = &m.formation;
+            self.bodies
+                .extend(f.rows().iter().zip(f.radii()).map(|(r, &radius)| (r.pose.position(), radius)));
+        }
+        self.grid.rebuild(&self.bodies, self.cell);
+    }
+
+    /// Contacts between robots of different formations in the snapshot, counted as they begin
+    /// (the test is the one a formation applies to its own robots).
+    fn cross_formation_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
+        let now = &mut self.contacts_now;
+        now.clear();
+        for (i, &(p, radius)) in self.bodies.iter().enumerate() {
+            let (bodies, formation_of) = (&self.bodies, &self.formation_of);
+            self.grid.for_each_near(bodies, p, radius, |j| {
+                let (q, other) = bodies[j];
+                let reach = radius + other;
+                if j > i
+                    && formation_of[j] != formation_of[i]
+                    && !clearly_farther(p - q, reach)
+                    && (p - q).norm() < reach
+                {
+                    now.push((i, j));
+                }
+            });
+        }
+        now.sort_unstable();
+        for &(i, j) in now.iter() {
+            if self.contacts.binary_search(&(i, j)).is_err() {
+                self.cross_formation_collisions += 1;
+                observer.on_event(t, i + 1, &format!("robot_collision:{}", j + 1))?;
+            }
+        }
+        core::mem::swap(&mut self.contacts, &mut self.contacts_now);
+        Ok(())
+    }
+}
+
+/// Runs `phase` on every member, in parallel when the current rayon pool has more than one
+/// thread, and returns the first error in formation order.
+/// Runs `task` on every member: in parallel on the current rayon pool when it has more than one
+/// thread, else in order, stopping after a control error (the moves of the others still run
+/// when one move fails, so that the observer's view of the period is whole, as in parallel).
+fn for_each_member(members: &mut [Member], task: impl Fn(&mut Member) + Sync) {
+    if rayon::current_num_threads() > 1 {
+        members.par_iter_mut().for_each(&task);
+    } else {
+        for m in members.iter_mut() {
+            task(m);
+            if m.controlled.is_err() {
+                break;
+            }
+        }
+    }
+}
+
+/// The first error, in formation order, among the members' `outcome`s (all reset to `Ok`).
+fn first_error(
+    members: &mut [Member],
+    outcome: impl Fn(&mut Member) -> &mut Result<(), SimError>,
+) -> Result<(), SimError> {
+    members.iter_mut().map(|m| core::mem::replace(outcome(m), Ok(()))).collect::<Result<Vec<()>, _>>()?;
+    Ok(())
+}
+
+/// Hands every member's events in `log` to `observer`, in formation order, and clears them.
+fn replay(
+    members: &mut [Member],
+    log: impl Fn(&mut Member) -> &mut EventLog,
+    observer: &mut dyn Observer,
+) -> Result<(), SimError> {
+    for m in members {
+        for entry in log(m).entries.drain(..) {
+            match entry {
+                Logged::Event { t, robot, event } => observer.on_event(t, robot, &event)?,
+                Logged::FrameSwitch { t, robot, world_pose } => {
+                    observer.on_leader_frame_switch(t, robot, world_pose)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What a formation told its observer during one phase, kept for the crowd's observer.
+#[derive(Debug, Default)]
+struct EventLog {
+    entries: Vec<Logged>,
+}
+
+#[derive(Debug)]
+enum Logged {
+    Event { t: f64, robot: usize, event: String },
+    FrameSwitch { t: f64, robot: usize, world_pose: Pose },
+}
+
+impl Observer for EventLog {
+    fn on_event(&mut self, t: f64, robot: usize, event: &str) -> std::io::Result<()> {
+        self.entries.push(Logged::Event { t, robot, event: event.to_owned() });
+        Ok(())
+    }
+
+    fn on_leader_frame_switch(&mut self, t: f64, robot: usize, world_pose: Pose) -> std::io::Result<()> {
+        self.entries.push(Logged::FrameSwitch { t, robot, world_pose });
+        Ok(())
+    }
+}
