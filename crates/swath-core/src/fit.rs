@@ -52,12 +52,33 @@ pub enum FitError {
 /// Refuses (rather than returning a wild curve) when fewer than three distinct x are present:
 /// the elimination then meets a pivot below `1e-9` of the data's own scale.
 pub fn fit_quadratic(points: &[Vec2]) -> Result<Quadratic, FitError> {
-    fit_quadratic_iter(points.iter().copied())
+    fit_quadratic_iter(points.iter().copied()).map(|fit| fit.quadratic)
+}
+
+/// A fit with what [`fit_quadratic_iter`] computed on the way: enough to bound its residuals
+/// without visiting the points again ([`CentredFit::residuals_surely_within`]).
+#[derive(Debug, Clone, Copy)]
+struct CentredFit {
+    /// The fit, in x.
+    quadratic: Quadratic,
+    /// Number of points.
+    n: f64,
+    /// x̄ and s of the centring `u = (x − x̄)/s`, length unit.
+    mean: f64,
+    scale: f64,
+    /// `[C, B, A]` of `y = A u² + B u + C`.
+    coef: [f64; 3],
+    /// Σ u^k, k = 0..4, as summed.
+    pow: [f64; 5],
+    /// Σ y u^k, k = 0..2, as summed.
+    rhs: [f64; 3],
+    /// Σ y², as summed.
+    sum_y2: f64,
 }
 
 /// [`fit_quadratic`] over the points an iterator yields (it is walked several times), so that a
 /// subset can be fitted without collecting it.
-fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quadratic, FitError> {
+fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<CentredFit, FitError> {
     let n = points.clone().count();
     if n < 3 {
         return Err(FitError::TooFewDistinctX);
@@ -91,7 +112,8 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quad
     // Normal equations M·[C, B, A] = r with M_jk = Σ u^{j+k}, r_j = Σ y u^j. The powers are
     // built as u, u·u, (u·u)·u, ((u·u)·u)·u and summed point by point in order; Σ u⁰ is n
     // (exact) and Σ y u⁰ is Σ y.
-    let (mut pow, mut rhs) = ([n as f64, 0.0, 0.0, 0.0, 0.0], [0.0f64; 3]);
+    // Σ y² is only for the residual bound; it is summed beside the rest and changes none of it.
+    let (mut pow, mut rhs, mut sum_y2) = ([n as f64, 0.0, 0.0, 0.0, 0.0], [0.0f64; 3], 0.0);
     for p in points {
         let u = (p.x - mean) / scale;
         let u2 = u * u;
@@ -103,6 +125,7 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quad
         rhs[0] += p.y;
         rhs[1] += p.y * u;
         rhs[2] += p.y * u2;
+        sum_y2 += p.y * p.y;
     }
     let mut m = [
         [pow[0], pow[1], pow[2], rhs[0]],
@@ -112,11 +135,62 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Quad
     let coef = solve3(&mut m, 1e-9 * n as f64).ok_or(FitError::TooFewDistinctX)?;
     let (c0, b0, a0) = (coef[0], coef[1], coef[2]);
     let (s, s2) = (scale, scale * scale);
-    Ok(Quadratic {
+    let quadratic = Quadratic {
         a: a0 / s2,
         b: b0 / s - 2.0 * a0 * mean / s2,
         c: c0 - b0 * mean / s + a0 * mean * mean / s2,
-    })
+    };
+    Ok(CentredFit { quadratic, n: n as f64, mean, scale, coef, pow, rhs, sum_y2 })
+}
+
+impl CentredFit {
+    /// True only when every residual `|y − f(x)|` of the fit's points, as
+    /// [`fit_quadratic_trimmed`] computes it from [`Quadratic::value`], is `≤ gate`: then its
+    /// gate pass over the points would find them all inliers. Judged from the sums alone
+    /// (a few dozen operations instead of a pass over the points); false when it cannot tell.
+    ///
+    /// With `u_i` the computed `(x_i − x̄)/s` (so `|u_i| ≤ 1`: `s` is the largest computed
+    /// `|x_i − x̄|`, and the same subtraction gives `u_i`), `P(u) = A u² + B u + C` and
+    /// `e_i = y_i − P(u_i)`, least squares gives, exactly in real arithmetic,
+    ///
+    /// `S = Σ e_i² = Σy² − 2(C·Σy + B·Σyu + A·Σyu²) + Σ_jk c_j c_k Σu^{j+k}`,
+    ///
+    /// so `|e_i| ≤ √S` for every point. The residual that the gate pass computes differs from
+    /// `|e_i|` by rounding only, bounded as follows (ε = 2⁻⁵³ the unit roundoff, `n` points,
+    /// `Σ|c| = |A| + |B| + |C|`, `m = |x̄|/s`):
+    ///
+    /// - the sums: each term of Σu^k, Σyu^k, Σy² carries at most 3 roundings and a sum of `n`
+    ///   terms `n − 1` more, relative to the sum of the terms' magnitudes; with `|u| ≤ 1`,
+    ///   `Σ|y| ≤ √(nΣy²)` and `2ab ≤ a² + b²`, every term of `S` is within
+    ///   `Σy² + n(Σ|c|)²` in magnitude, so `S` as evaluated here (15 more operations) is
+    ///   off by at most `4(n + 32)·ε·(Σy² + n(Σ|c|)²)`;
+    /// - x against u: the stored `a, b, c` are the exact map-back of `A, B, C` (see
+    ///   [`fit_quadratic`]) up to 5 roundings each, `u_i` is `(x_i − x̄)/s` up to 2, and
+    ///   `Quadratic::value`'s Horner steps and the subtraction from `y` add 5 more, each
+    ///   relative to terms bounded by `Σ|c|·(2m + 3)²` (as `|x|/s ≤ m + 1 + 2ε`): at most
+    ///   `17ε·Σ|c|·(2m + 3)²` in all, taken as `D = 64ε·Σ|c|·(2m + 3)²`.
+    ///
+    /// Underflow adds at most 2⁻¹⁰⁷⁴ per operation, which the `f64::MIN_POSITIVE` terms cover.
+    /// So with `R = gate·(1 − 2⁻⁴⁰) − D > 0` and `S + err ≤ R²·(1 − 2⁻⁴⁰)`, each computed
+    /// residual is at most `(√S_exact + D)(1 + ε) ≤ gate`. Any NaN or infinity on the way makes
+    /// a comparison false, and the caller checks the points one by one.
+    fn residuals_surely_within(&self, gate: f64) -> bool {
+        const EPS: f64 = f64::EPSILON / 2.0;
+        const MARGIN: f64 = 1.0 - 1.0 / (1u64 << 40) as f64;
+        let (n, [c0, b0, a0], pow, rhs) = (self.n, self.coef, self.pow, self.rhs);
+        let quadratic_form = c0 * c0 * pow[0]
+            + b0 * b0 * pow[2]
+            + a0 * a0 * pow[4]
+            + 2.0 * (c0 * b0 * pow[1] + c0 * a0 * pow[2] + b0 * a0 * pow[3]);
+        let sum_sq = self.sum_y2 - 2.0 * (c0 * rhs[0] + b0 * rhs[1] + a0 * rhs[2]) + quadratic_form;
+        let coef_abs = libm::fabs(c0) + libm::fabs(b0) + libm::fabs(a0);
+        let tiny = f64::MIN_POSITIVE * (1.0 + coef_abs) * (1.0 + coef_abs);
+        let sum_err = 4.0 * (n + 32.0) * (EPS * (self.sum_y2 + n * coef_abs * coef_abs) + tiny);
+        let spread = 2.0 * libm::fabs(self.mean) / self.scale + 3.0;
+        let shift = 64.0 * (EPS * coef_abs * spread * spread + tiny);
+        let room = gate * MARGIN - shift;
+        room > 0.0 && sum_sq + sum_err <= room * room * MARGIN
+    }
 }
 
 /// A least-squares fit that ignores outliers: fit all points, then refit without those whose
@@ -137,12 +211,14 @@ pub fn fit_quadratic_trimmed(
     gate: f64,
     scratch: &mut Vec<f64>,
 ) -> Result<Quadratic, FitError> {
-    let first = fit_quadratic(points)?;
+    let centred = fit_quadratic_iter(points.iter().copied())?;
+    let first = centred.quadratic;
     if gate.is_nan() || gate <= 0.0 {
         return Ok(first);
     }
     let residual = |p: &Vec2| libm::fabs(p.y - first.value(p.x));
-    if points.iter().all(|p| residual(p) <= gate) {
+    // The bound decides most clean windows without a pass; it never says "within" wrongly.
+    if centred.residuals_surely_within(gate) || points.iter().all(|p| residual(p) <= gate) {
         return Ok(first);
     }
     scratch.clear();
@@ -155,7 +231,7 @@ pub fn fit_quadratic_trimmed(
         return Ok(first);
     }
     // Too few inliers left to fit: keep the first fit rather than none.
-    fit_quadratic_iter(inliers).or(Ok(first))
+    fit_quadratic_iter(inliers).map(|fit| fit.quadratic).or(Ok(first))
 }
 
 /// Gaussian elimination with partial pivoting on an augmented 3×4 matrix; `None` when a pivot
@@ -387,6 +463,89 @@ mod tests {
             }
             prop_assert_eq!(bits(fit_quadratic(&pts)), bits(reference_fit(&pts)));
         }
+    }
+
+    /// The largest residual as `fit_quadratic_trimmed`'s gate pass computes it (NaN if any is).
+    fn max_residual(points: &[Vec2], q: &Quadratic) -> f64 {
+        let mut worst = 0.0f64;
+        for p in points {
+            let r = libm::fabs(p.y - q.value(p.x));
+            if r.is_nan() {
+                return f64::NAN;
+            }
+            worst = worst.max(r);
+        }
+        worst
+    }
+
+    #[test]
+    fn residual_bound_decides_a_clean_window_and_refuses_a_tight_gate() {
+        // An arc of the paper's ellipse (semi-axes 20 and 10) in a frame near it, 300 points:
+        // its quadratic misfit is far below a gate of 0.2, and the bound sees that.
+        let pts: Vec<Vec2> = (0..300)
+            .map(|i| -1.3 + 0.01 * i as f64)
+            .map(|t: f64| Vec2::new(20.0 * libm::sin(t / 5.0) - 3.0, 5.0 + 10.0 * (1.0 - libm::cos(t / 5.0))))
+            .collect();
+        let fit = fit_quadratic_iter(pts.iter().copied()).unwrap();
+        let worst = max_residual(&pts, &fit.quadratic);
+        assert!(worst < 1e-2, "misfit {worst}");
+        assert!(fit.residuals_surely_within(0.2));
+        // A gate below the largest residual: the bound must not claim it.
+        assert!(!fit.residuals_surely_within(worst * 0.999));
+    }
+
+    proptest! {
+        /// The bound never claims a window whose gate pass would find a residual above the gate
+        /// (gates from far below to just above the largest residual; clean, noisy and wild data,
+        /// far from the origin or not).
+        #[test]
+        fn residual_bound_is_never_wrong(
+            coef in (-0.5f64..0.5, -3.0f64..3.0, -10.0f64..10.0),
+            x0 in proptest::sample::select(alloc::vec![0.0, 3.0, -40.0, 1e3, 1e6]),
+            width in proptest::sample::select(alloc::vec![1e-6, 1e-3, 1.0, 30.0]),
+            noise in proptest::sample::select(alloc::vec![0.0, 1e-12, 1e-6, 1e-3, 0.1, 3.0]),
+            jitter in proptest::collection::vec((0.0f64..1.0, -1.0f64..1.0), 3..400),
+            gate_factor in proptest::sample::select(alloc::vec![0.5, 0.999, 1.0, 1.001, 1.5, 10.0, 1e6]),
+        ) {
+            let q = Quadratic { a: coef.0, b: coef.1, c: coef.2 };
+            let pts: Vec<Vec2> = jitter
+                .iter()
+                .map(|&(t, e)| {
+                    let x = x0 + width * t;
+                    Vec2::new(x, q.value(x) + noise * e)
+                })
+                .collect();
+            if let Ok(fit) = fit_quadratic_iter(pts.iter().copied()) {
+                let worst = max_residual(&pts, &fit.quadratic);
+                let gate = worst * gate_factor;
+                if fit.residuals_surely_within(gate) {
+                    prop_assert!(worst <= gate, "claimed {} within {}", worst, gate);
+                }
+                // The trimmed fit is what it was without the bound: the gate pass's answer.
+                let slow = if worst <= gate { Ok(fit.quadratic) } else { reference_trimmed(&pts, gate) };
+                if gate > 0.0 {
+                    prop_assert_eq!(bits(fit_quadratic_trimmed(&pts, gate, &mut Vec::new())), bits(slow));
+                }
+            }
+        }
+    }
+
+    /// `fit_quadratic_trimmed` without the residual bound (its points' pass only).
+    fn reference_trimmed(points: &[Vec2], gate: f64) -> Result<Quadratic, FitError> {
+        let first = fit_quadratic(points)?;
+        let residual = |p: &Vec2| libm::fabs(p.y - first.value(p.x));
+        if points.iter().all(|p| residual(p) <= gate) {
+            return Ok(first);
+        }
+        let mut r: Vec<f64> = points.iter().map(residual).collect();
+        let mid = r.len() / 2;
+        let (_, median, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
+        let threshold = (3.0 * 1.4826 * *median).max(gate);
+        let inliers: Vec<Vec2> = points.iter().copied().filter(|p| residual(p) <= threshold).collect();
+        if inliers.len() == points.len() {
+            return Ok(first);
+        }
+        fit_quadratic(&inliers).or(Ok(first))
     }
 
     proptest! {
