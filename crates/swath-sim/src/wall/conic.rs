@@ -163,9 +163,13 @@ fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
 /// Root `u > 0` of `(n0/(u + r0m1))² + (z1/u)² − 1`, with `g` its value at `u = 1`, by
 /// bisection: geometric while the bracket spans more than a factor 4 (the root can be as small
 /// as `z1`), arithmetic after, until the midpoint repeats an end.
+///
+/// The bisection is the definition; [`known_signs`] only spares it evaluations whose sign is
+/// certain, so the midpoints, and the answer, are the plain bisection's bit for bit.
 fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
     let mut lo = z1;
     let mut hi = if g < 0.0 { 1.0 } else { n0.hypot(z1) };
+    let (positive_up_to, negative_from) = known_signs(n0, r0m1, z1, lo, hi);
     let mut u = hi;
     // About log2(log2(ratio)) geometric and 53 arithmetic steps: 200 is never reached.
     for _ in 0..200 {
@@ -173,9 +177,13 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
         if u <= lo || u >= hi {
             break;
         }
-        let ratio0 = n0 / (u + r0m1);
-        let ratio1 = z1 / u;
-        let g = ratio0 * ratio0 + ratio1 * ratio1 - 1.0;
+        let g = if u <= positive_up_to {
+            1.0
+        } else if u >= negative_from {
+            -1.0
+        } else {
+            excess(n0, r0m1, z1, u)
+        };
         if g > 0.0 {
             lo = u;
         } else if g < 0.0 {
@@ -185,4 +193,146 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
         }
     }
     u
+}
+
+/// `G(u) = (n0/(u + r0m1))² + (z1/u)² − 1` as [`root`] evaluates it.
+fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
+    let ratio0 = n0 / (u + r0m1);
+    let ratio1 = z1 / u;
+    ratio0 * ratio0 + ratio1 * ratio1 - 1.0
+}
+
+/// `(a, b)` such that [`excess`] is surely positive at every `u ≤ a` and surely negative at
+/// every `u ≥ b`; `(lo, hi)` (nothing known inside the bracket) when that cannot be shown.
+///
+/// A few Newton steps from `hi` estimate the root `r` (G is decreasing and convex on `u > 0`:
+/// after the first step the iterates approach `r` from below, and they are kept inside
+/// `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁰ of itself, and are accepted when the
+/// computed `G` there is at least `64ε` from 0 (ε = 2⁻⁵³).
+///
+/// Why that is enough. Each of the 7 roundings in [`excess`] is relative (1 + δ), |δ| ≤ ε,
+/// so with `S = (n0/(u + r0m1))² + (z1/u)² = G + 1` the computed value is off by at most
+/// `6.1ε·S` before the subtraction of 1 and `ε·|result|` after: `|Ĝ − G| ≤ 7.2ε·(|G| + 1)`.
+/// (Underflow adds at most 2⁻¹⁰⁷⁴ to a square, nothing at this scale; an overflow gives +∞,
+/// whose sign is right, and fails the finite test below.) So `Ĝ(a) ≥ 64ε` gives
+/// `G(a) ≥ 56ε/(1 + 7.2ε) > 15ε`, and since `G` decreases, `G(u) > 15ε` for every `u ≤ a`,
+/// where then `Ĝ(u) ≥ G(u)(1 − 7.2ε) − 7.2ε > 0`: the bisection would find it positive. Likewise
+/// `Ĝ(b) ≤ −64ε` gives `G(u) ≤ G(b) < −49ε` for `u ≥ b` (`|G| ≤ 1` there, as `G ≥ −1`), where
+/// `Ĝ(u) ≤ G(u) + 14.4ε < 0`. The bisection then evaluates only the dozen midpoints inside
+/// `(a, b)`, and the certificate costs two evaluations.
+fn known_signs(n0: f64, r0m1: f64, z1: f64, lo: f64, hi: f64) -> (f64, f64) {
+    const EPS: f64 = f64::EPSILON / 2.0;
+    const WIDTH: f64 = 1.0 / (1u64 << 40) as f64;
+    if !(lo > 0.0 && hi > lo && hi.is_finite() && r0m1 >= 0.0 && n0 > 0.0) {
+        return (lo, hi);
+    }
+    let mut u = hi;
+    for _ in 0..NEWTON_STEPS {
+        let (q0, q1) = (n0 / (u + r0m1), z1 / u);
+        let value = q0 * q0 + q1 * q1 - 1.0;
+        // G'(u) = −2 (q0²/(u + r0m1) + q1²/u) < 0.
+        let slope = -2.0 * (q0 * q0 / (u + r0m1) + q1 * q1 / u);
+        let next = (u - value / slope).clamp(lo, hi);
+        let settled = libm::fabs(next - u) <= u * (WIDTH / 64.0);
+        u = next;
+        if settled {
+            break;
+        }
+    }
+    let (a, b) = (u * (1.0 - WIDTH), u * (1.0 + WIDTH));
+    let (ga, gb) = (excess(n0, r0m1, z1, a), excess(n0, r0m1, z1, b));
+    if ga.is_finite() && gb.is_finite() && ga >= 64.0 * EPS && gb <= -64.0 * EPS { (a, b) } else { (lo, hi) }
+}
+
+/// Newton steps of [`known_signs`]: from `hi`, the points servoed in the tests settle in 4–6.
+const NEWTON_STEPS: usize = 8;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// [`root`] as first written: every midpoint evaluated.
+    fn plain_root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
+        let mut lo = z1;
+        let mut hi = if g < 0.0 { 1.0 } else { n0.hypot(z1) };
+        let mut u = hi;
+        for _ in 0..200 {
+            u = if hi > 4.0 * lo { lo.sqrt() * hi.sqrt() } else { 0.5 * (lo + hi) };
+            if u <= lo || u >= hi {
+                break;
+            }
+            let g = excess(n0, r0m1, z1, u);
+            if g > 0.0 {
+                lo = u;
+            } else if g < 0.0 {
+                hi = u;
+            } else {
+                break;
+            }
+        }
+        u
+    }
+
+    /// The inputs `closest_first_quadrant` gives [`root`] for the point `(y0, y1)`, if any.
+    fn root_inputs(e0: f64, e1: f64, y0: f64, y1: f64) -> Option<(f64, f64, f64, f64)> {
+        let (z0, z1) = (y0 / e0, y1 / e1);
+        let g = z0 * z0 + z1 * z1 - 1.0;
+        (z0 > 0.0 && z1 > 0.0 && g != 0.0).then(|| {
+            let r0 = (e0 / e1) * (e0 / e1);
+            (r0 * z0, ((e0 - e1) / e1) * ((e0 + e1) / e1), z1, g)
+        })
+    }
+
+    #[test]
+    fn signs_are_known_for_the_paper_ellipse_around_its_offset_path() {
+        // The paper's ellipse (20 × 10) from points 5 out, and from a few in and far out: the
+        // certificate holds (so the bisection is spared), and the root is the plain one.
+        let (e0, e1) = (20.0, 10.0);
+        let mut certified = 0;
+        let mut total = 0;
+        for k in 0..=400 {
+            let t = core::f64::consts::FRAC_PI_2 * k as f64 / 400.0;
+            for d in [-4.0, -0.5, 1e-9, 0.5, 5.0, 50.0] {
+                let (c, s) = (libm::cos(t), libm::sin(t));
+                // The normal of the ellipse at angle t.
+                let n = Vec2::new(c / e0, s / e1);
+                let n = n * (1.0 / n.norm());
+                let p = Vec2::new(e0 * c, e1 * s) + n * d;
+                let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, p.x.abs(), p.y.abs()) else { continue };
+                total += 1;
+                let (lo, hi) = (z1, if g < 0.0 { 1.0 } else { n0.hypot(z1) });
+                certified += usize::from(known_signs(n0, r0m1, z1, lo, hi) != (lo, hi));
+                assert_eq!(
+                    root(n0, r0m1, z1, g).to_bits(),
+                    plain_root(n0, r0m1, z1, g).to_bits(),
+                    "t {t} d {d}"
+                );
+            }
+        }
+        assert!(certified * 100 >= total * 95, "{certified} of {total}");
+    }
+
+    proptest! {
+        /// The spared bisection is the plain one bit for bit, for any ellipse and point: near the
+        /// axes, near the centre, on the curve, far out.
+        #[test]
+        fn root_is_the_plain_bisection(
+            e in (0.01f64..100.0, 0.01f64..1.0),
+            p in (0.0f64..1.0, 0.0f64..1.0),
+            scale in proptest::sample::select(scales()),
+        ) {
+            let (e0, e1) = (e.0, e.0 * e.1);
+            let (y0, y1) = (p.0 * e0 * scale, p.1 * e1 * scale);
+            for (y0, y1) in [(y0, y1), (y0, y1 * 1e-12), (y0 * 1e-12, y1), (e0 * (1.0 - 1e-15), y1 * 1e-15)] {
+                if let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) {
+                    prop_assert_eq!(root(n0, r0m1, z1, g).to_bits(), plain_root(n0, r0m1, z1, g).to_bits());
+                }
+            }
+        }
+    }
+
+    fn scales() -> Vec<f64> {
+        vec![1e-6, 0.1, 0.9, 1.0, 1.1, 2.0, 10.0, 1e4, 1e12]
+    }
 }
