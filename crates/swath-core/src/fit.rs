@@ -83,25 +83,35 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Cent
     if n < 3 {
         return Err(FitError::TooFewDistinctX);
     }
-    // One pass for the sums of x and of y. A non-finite coordinate makes its sum non-finite
-    // (∞ and NaN absorb every finite term, and ∞ − ∞ is NaN), so finite sums clear every point;
-    // non-finite sums may also come from finite points overflowing, so then each is checked.
-    // std's `sum` folds from −0.0 in the same order, so the mean has the bits of
-    // `map(|p| p.x).sum()`.
+    // One pass for the sums of x and of y, and the least and greatest x. A non-finite
+    // coordinate makes its sum non-finite (∞ and NaN absorb every finite term, and ∞ − ∞ is
+    // NaN), so finite sums clear every point; non-finite sums may also come from finite points
+    // overflowing, so then each is checked. std's `sum` folds from −0.0 in the same order, so the
+    // mean has the bits of `map(|p| p.x).sum()`.
     let (mut sum_x, mut sum_y) = (-0.0, -0.0);
+    let (mut least_x, mut greatest_x) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in points.clone() {
         sum_x += p.x;
         sum_y += p.y;
+        if p.x < least_x {
+            least_x = p.x;
+        }
+        if p.x > greatest_x {
+            greatest_x = p.x;
+        }
     }
     if !(sum_x.is_finite() && sum_y.is_finite()) && points.clone().any(|p| !p.is_finite()) {
         return Err(FitError::NonFinite);
     }
     let mean = sum_x / n as f64;
-    // `fold(0.0, f64::max)` of |x − mean|, written as a comparison (the same for every value,
-    // NaN included: `max` ignores it, and so does a false comparison).
+    // The scale is `fold(0.0, f64::max)` of the computed |x − mean| over the points (a NaN
+    // ignored, as `max` does). Every point is finite here, and rounding is monotone, so the
+    // computed x − mean is least at the least x and greatest at the greatest, and its magnitude
+    // is greatest at one of the two: the fold over those two is the fold over all, without a
+    // pass (`scale_by_pass` in the tests is the pass).
     let mut scale = 0.0;
-    for p in points.clone() {
-        let d = libm::fabs(p.x - mean);
+    for x in [greatest_x, least_x] {
+        let d = libm::fabs(x - mean);
         if d > scale {
             scale = d;
         }
@@ -546,6 +556,32 @@ mod tests {
             return Ok(first);
         }
         fit_quadratic(&inliers).or(Ok(first))
+    }
+
+    /// The scale as a pass over the points computes it.
+    fn scale_by_pass(points: &[Vec2]) -> f64 {
+        let mean = points.iter().map(|p| p.x).sum::<f64>() / points.len() as f64;
+        points.iter().map(|p| libm::fabs(p.x - mean)).fold(0.0, f64::max)
+    }
+
+    proptest! {
+        /// The scale from the least and greatest x has the bits of the pass over every point
+        /// (clustered, spread, far from the origin, ±0, one value repeated).
+        #[test]
+        fn scale_from_the_extremes_is_the_pass(
+            xs in proptest::collection::vec(-1.0f64..1.0, 3..300),
+            offset in proptest::sample::select(alloc::vec![0.0, -0.0, 1.0, -7.5, 1e8, 1e300]),
+            spread in proptest::sample::select(alloc::vec![0.0, 1e-300, 1e-12, 1.0, 1e6]),
+        ) {
+            let pts: Vec<Vec2> = xs.iter().map(|&x| Vec2::new(offset + spread * x, x)).collect();
+            let fit = fit_quadratic_iter(pts.iter().copied());
+            let scale = scale_by_pass(&pts);
+            match fit {
+                Ok(fit) => prop_assert_eq!(fit.scale.to_bits(), scale.to_bits()),
+                // Refused for no spread (or a singular system, which needs a spread).
+                Err(_) => prop_assert!(scale <= 0.0 || fit_quadratic(&pts) == reference_fit(&pts)),
+            }
+        }
     }
 
     proptest! {
