@@ -170,26 +170,49 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
     let mut lo = z1;
     let mut hi = if g < 0.0 { 1.0 } else { n0.hypot(z1) };
     let (positive_up_to, negative_from) = known_signs(n0, r0m1, z1, lo, hi);
-    let mut u = hi;
-    // About log2(log2(ratio)) geometric and 53 arithmetic steps: 200 is never reached.
-    for _ in 0..200 {
-        u = if hi > 4.0 * lo { lo.sqrt() * hi.sqrt() } else { 0.5 * (lo + hi) };
-        if u <= lo || u >= hi {
-            break;
-        }
-        let g = if u <= positive_up_to {
+    // The sign of G at a midpoint strictly inside the bracket: known, or evaluated.
+    let sign_at = |u: f64| {
+        if u <= positive_up_to {
             1.0
         } else if u >= negative_from {
             -1.0
         } else {
             excess(n0, r0m1, z1, u)
-        };
+        }
+    };
+    // About log2(log2(ratio)) geometric and 53 arithmetic steps: 200 is never reached. The
+    // bracket only shrinks, so once within a factor 4 it stays so: the geometric steps come
+    // first, and the arithmetic ones need not test the factor again.
+    let mut u = hi;
+    let mut steps = 0;
+    while steps < 200 && hi > 4.0 * lo {
+        steps += 1;
+        u = lo.sqrt() * hi.sqrt();
+        if u <= lo || u >= hi {
+            return u;
+        }
+        let g = sign_at(u);
         if g > 0.0 {
             lo = u;
         } else if g < 0.0 {
             hi = u;
         } else {
-            break;
+            return u;
+        }
+    }
+    while steps < 200 {
+        steps += 1;
+        u = 0.5 * (lo + hi);
+        if u <= lo || u >= hi {
+            return u;
+        }
+        let g = sign_at(u);
+        if g > 0.0 {
+            lo = u;
+        } else if g < 0.0 {
+            hi = u;
+        } else {
+            return u;
         }
     }
     u
@@ -223,6 +246,9 @@ fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
 fn known_signs(n0: f64, r0m1: f64, z1: f64, lo: f64, hi: f64) -> (f64, f64) {
     const EPS: f64 = f64::EPSILON / 2.0;
     const WIDTH: f64 = 1.0 / (1u64 << 40) as f64;
+    // A Newton step of relative size δ leaves an error of order δ² (times G''/G' · u, of order
+    // 1 here): one of 2⁻²⁶ or less leaves the estimate well inside the width.
+    const SETTLED: f64 = 1.0 / (1u64 << 26) as f64;
     if !(lo > 0.0 && hi > lo && hi.is_finite() && r0m1 >= 0.0 && n0 > 0.0) {
         return (lo, hi);
     }
@@ -233,7 +259,7 @@ fn known_signs(n0: f64, r0m1: f64, z1: f64, lo: f64, hi: f64) -> (f64, f64) {
         // G'(u) = −2 (q0²/(u + r0m1) + q1²/u) < 0.
         let slope = -2.0 * (q0 * q0 / (u + r0m1) + q1 * q1 / u);
         let next = (u - value / slope).clamp(lo, hi);
-        let settled = libm::fabs(next - u) <= u * (WIDTH / 64.0);
+        let settled = libm::fabs(next - u) <= u * SETTLED;
         u = next;
         if settled {
             break;
