@@ -866,10 +866,14 @@ impl Formation {
         let servo_leader = matches!(self.leader, LeaderController::Servo { .. });
         for (i, row) in self.rows.iter().enumerate() {
             let p = row.pose.position();
-            let bound = self.wall_anchors[i].map(|(at, d)| d - (p - at).norm() - WALL_BOUND_SLACK);
+            // The servoing leader's distance is always exact: its bound would go unused.
+            let bound = if i == 0 && servo_leader {
+                None
+            } else {
+                self.wall_anchors[i].map(|(at, d)| d - (p - at).norm() - WALL_BOUND_SLACK)
+            };
             let floor = self.metrics.min_wall_distance();
-            let bound_suffices =
-                !(i == 0 && servo_leader) && bound.zip(floor).is_some_and(|(bound, floor)| bound >= floor);
+            let bound_suffices = bound.zip(floor).is_some_and(|(bound, floor)| bound >= floor);
             let clearance = match bound {
                 Some(bound) if bound_suffices => WallClearance { distance: bound, exact: false },
                 _ => {
@@ -954,6 +958,16 @@ struct WallClearance {
 /// still move away).
 fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
     let step = to.position() - from.position();
+    // The test below on `reach = distance − length`, made first with `2(|Δx| + |Δy|)` for the
+    // length: that is at least the computed length (libm's `hypot` is within an ulp of
+    // |Δ| ≤ |Δx| + |Δy|, the sum loses at most half an ulp, and doubling covers both, subnormal
+    // steps included), and subtraction rounds monotonically, so where this test passes, the one
+    // with the length passes too (and a zero length returns false as well). Most steps end
+    // here, without the root.
+    let reach_below = clearance.distance - 2.0 * (step.x.abs() + step.y.abs());
+    if reach_below >= radius && reach_below > 0.0 {
+        return false;
+    }
     let length = step.norm();
     if length == 0.0 {
         return false;
@@ -1079,6 +1093,59 @@ pub(crate) fn clearly_farther(delta: Vec2, distance: f64) -> bool {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// `blocks` before its root-free first test: the reference for the test below.
+    fn blocks_with_length(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
+        let step = to.position() - from.position();
+        let length = step.norm();
+        if length == 0.0 {
+            return false;
+        }
+        let reach = clearance.distance - length;
+        if reach >= radius && reach > 0.0 {
+            return false;
+        }
+        if wall.cast_ray(from.position(), step.angle(), length).is_some() {
+            return true;
+        }
+        let from_distance = if clearance.exact { clearance.distance } else { wall.distance(from.position()) };
+        if from_distance - length >= radius {
+            return false;
+        }
+        let d = wall.distance(to.position());
+        d < radius && d < from_distance
+    }
+
+    proptest! {
+        /// The root-free first test of `blocks` never changes its answer: steps of every size
+        /// (subnormal to long), clearances just above and below radius + length, exact or bounds.
+        #[test]
+        fn blocks_first_test_keeps_the_answer(
+            start in (-30.0f64..30.0, -5.0f64..40.0, -3.2f64..3.2),
+            step in (-1.0f64..1.0, -1.0f64..1.0),
+            size in proptest::sample::select(vec![0.0, 1e-310, 1e-12, 0.012, 1.0, 30.0]),
+            radius in 0.0f64..1.0,
+            slack in proptest::sample::select(vec![-1e-3, -1e-15, 0.0, 1e-15, 1e-3, 1.0, 10.0]),
+            exact in proptest::bool::ANY,
+        ) {
+            let wall = Wall::new(&crate::wall::WallShape::Ellipse {
+                center: Vec2::new(0.0, 15.0),
+                semi_axes: Vec2::new(20.0, 10.0),
+            })
+            .unwrap();
+            let from = Pose::new(start.0, start.1, start.2);
+            let to = Pose::new(start.0 + size * step.0, start.1 + size * step.1, start.2);
+            let length = (to.position() - from.position()).norm();
+            let true_distance = wall.distance(from.position());
+            for distance in [true_distance, radius + length + slack, radius + 2.0 * length + slack] {
+                let clearance = WallClearance { distance, exact };
+                prop_assert_eq!(
+                    blocks(&wall, from, to, radius, clearance),
+                    blocks_with_length(&wall, from, to, radius, clearance)
+                );
+            }
+        }
+    }
 
     fn robot_order(sweep: &[SweepEntry]) -> Vec<usize> {
         sweep.iter().map(|e| e.robot).collect()
