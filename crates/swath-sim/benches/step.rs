@@ -11,11 +11,16 @@
 //!   from W2's crowd after 1 s: a scan of every body (`brute_force`) against a [`BodyGrid`]
 //!   rebuilt and queried with cells of half, one and two ring reaches (the crowd uses one).
 //! - `follower_law`: the follower law of paper eq. (9) alone.
+//! - `leader_fit_300_points`: W1's wall fit (`fit_quadratic_trimmed`, gate 0.2) over 300 points
+//!   of the paper's ellipse in a frame beside it, as the leader refits every fifth period.
+//! - `ellipse_distance`: the exact distance to the paper's ellipse (Eberly's bisection) from
+//!   points on the leader's offset path, W1's ground truth every period.
 
 use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use swath_core::fit::fit_quadratic_trimmed;
 use swath_core::follower::{FollowerGains, FollowerLaw, PredecessorMessage, RelativeMeasurement, Side};
 use swath_core::math::Vec2;
 use swath_sim::bench::{paper_convex, w2_crowd, w3_chain};
@@ -23,6 +28,7 @@ use swath_sim::crowd::Crowd;
 use swath_sim::scenario::Scenario;
 use swath_sim::sensing::BodyGrid;
 use swath_sim::sim::Simulation;
+use swath_sim::wall::{Wall, WallShape};
 
 /// A simulation of `scenario` advanced by `warm_up` steps (past the start-up transient).
 fn started(scenario: Scenario, warm_up: u64) -> Simulation {
@@ -123,6 +129,34 @@ fn benches(c: &mut Criterion) {
     let m = RelativeMeasurement { range: 4.1, bearing: 1.5 };
     let msg = PredecessorMessage { v: 1.2, omega: 0.1, alpha: 1.6 };
     c.bench_function("follower_law", |b| b.iter(|| black_box(&law).command(black_box(m), black_box(msg))));
+
+    // 300 points, 0.004 rad apart, of x = 20 sin(t), y = 10 (1 − cos t) + 5 round its lowest point.
+    let window: Vec<Vec2> = (0..300)
+        .map(|i| -0.6 + 0.004 * i as f64)
+        .map(|t: f64| Vec2::new(20.0 * t.sin(), 5.0 + 10.0 * (1.0 - t.cos())))
+        .collect();
+    let mut scratch = Vec::new();
+    c.bench_function("leader_fit_300_points", |b| {
+        b.iter(|| fit_quadratic_trimmed(black_box(&window), 0.2, &mut scratch).expect("fit"))
+    });
+    let wall =
+        Wall::new(&WallShape::Ellipse { center: Vec2::new(0.0, 15.0), semi_axes: Vec2::new(20.0, 10.0) })
+            .expect("paper ellipse");
+    // 64 points 5 outside the ellipse (its normal at parameter t), all the way round.
+    let path: Vec<Vec2> = (0..64)
+        .map(|k| std::f64::consts::TAU * k as f64 / 64.0)
+        .map(|t: f64| {
+            let n = Vec2::new(t.cos() / 20.0, t.sin() / 10.0);
+            Vec2::new(20.0 * t.cos(), 15.0 + 10.0 * t.sin()) + n * (5.0 / n.norm())
+        })
+        .collect();
+    c.bench_function("ellipse_distance", |b| {
+        let mut k = 0;
+        b.iter(|| {
+            k = (k + 1) % path.len();
+            wall.distance(black_box(path[k]))
+        })
+    });
 }
 
 criterion_group! {
