@@ -186,7 +186,9 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
     };
     // About log2(log2(ratio)) geometric and 53 arithmetic steps: 200 is never reached. The
     // bracket only shrinks, so once within a factor 4 it stays so: the geometric steps come
-    // first, and the arithmetic ones need not test the factor again.
+    // first, and the arithmetic ones need not test the factor again. (Two loops rather than
+    // one with a flag or a shared step function: those compiled to 25–30 % more instructions
+    // here, measured with callgrind on W1.)
     let mut u = hi;
     let mut steps = 0;
     while steps < 200 && hi > 4.0 * lo {
@@ -234,8 +236,8 @@ fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
 ///
 /// A few Newton steps from `start` (in `[lo, hi]`) estimate the root `r` (G is decreasing and
 /// convex on `u > 0`: from below the root the iterates climb to it, from above the first step
-/// lands below it; they are kept inside `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁰ of itself, and are accepted when the
-/// computed `G` there is at least `64ε` from 0 (ε = 2⁻⁵³).
+/// lands below it; they are kept inside `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁰ of
+/// itself, and are accepted when the computed `G` there is at least `64ε` from 0 (ε = 2⁻⁵³).
 ///
 /// Why that is enough. Each of the 7 roundings in [`excess`] is relative (1 + δ), |δ| ≤ ε,
 /// so with `S = (n0/(u + r0m1))² + (z1/u)² = G + 1` the computed value is off by at most
