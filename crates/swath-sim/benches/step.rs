@@ -14,7 +14,7 @@
 //! - `leader_fit_300_points`: W1's wall fit (`fit_quadratic_trimmed`, gate 0.2) over 300 points
 //!   of the paper's ellipse in a frame beside it, as the leader refits every fifth period.
 //! - `ellipse_distance`: the exact distance to the paper's ellipse (Eberly's bisection) from
-//!   points on the leader's offset path, W1's ground truth every period.
+//!   points near the leader's offset path, W1's ground truth every period.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -142,12 +142,14 @@ fn benches(c: &mut Criterion) {
     let wall =
         Wall::new(&WallShape::Ellipse { center: Vec2::new(0.0, 15.0), semi_axes: Vec2::new(20.0, 10.0) })
             .expect("paper ellipse");
-    // 64 points 5 outside the ellipse (its normal at parameter t), all the way round.
-    let path: Vec<Vec2> = (0..64)
-        .map(|k| std::f64::consts::TAU * k as f64 / 64.0)
-        .map(|t: f64| {
+    // 10 007 points 4.5 to 5.5 outside the ellipse (along its normal at parameter t), all the
+    // way round: enough distinct points that the branch predictor cannot learn the bisection's
+    // turns, which W1 never repeats.
+    let path: Vec<Vec2> = (0..10_007)
+        .map(|k| (std::f64::consts::TAU * k as f64 / 10_007.0, 4.5 + (k * 7_919 % 10_007) as f64 / 10_007.0))
+        .map(|(t, d): (f64, f64)| {
             let n = Vec2::new(t.cos() / 20.0, t.sin() / 10.0);
-            Vec2::new(20.0 * t.cos(), 15.0 + 10.0 * t.sin()) + n * (5.0 / n.norm())
+            Vec2::new(20.0 * t.cos(), 15.0 + 10.0 * t.sin()) + n * (d / n.norm())
         })
         .collect();
     c.bench_function("ellipse_distance", |b| {
