@@ -236,7 +236,7 @@ fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
 ///
 /// A few Newton steps from `start` (in `[lo, hi]`) estimate the root `r` (G is decreasing and
 /// convex on `u > 0`: from below the root the iterates climb to it, from above the first step
-/// lands below it; they are kept inside `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁰ of
+/// lands below it; they are kept inside `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁴ of
 /// itself, and are accepted when the computed `G` there is at least `64ε` from 0 (ε = 2⁻⁵³).
 ///
 /// Why that is enough. Each of the 7 roundings in [`excess`] is relative (1 + δ), |δ| ≤ ε,
@@ -247,11 +247,14 @@ fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
 /// `G(a) ≥ 56ε/(1 + 7.2ε) > 15ε`, and since `G` decreases, `G(u) > 15ε` for every `u ≤ a`,
 /// where then `Ĝ(u) ≥ G(u)(1 − 7.2ε) − 7.2ε > 0`: the bisection would find it positive. Likewise
 /// `Ĝ(b) ≤ −64ε` gives `G(u) ≤ G(b) < −49ε` for `u ≥ b` (`|G| ≤ 1` there, as `G ≥ −1`), where
-/// `Ĝ(u) ≤ G(u) + 14.4ε < 0`. The bisection then evaluates only the dozen midpoints inside
+/// `Ĝ(u) ≤ G(u) + 14.4ε < 0`. The bisection then evaluates only the ten or so midpoints inside
 /// `(a, b)`, and the certificate costs two evaluations.
 fn known_signs(n0: f64, r0m1: f64, z1: f64, lo: f64, hi: f64, start: f64) -> (f64, f64) {
     const EPS: f64 = f64::EPSILON / 2.0;
-    const WIDTH: f64 = 1.0 / (1u64 << 40) as f64;
+    // |G(r(1 ∓ w))| ≈ w·|G'(r)·r|, at least 64ε = 2⁻⁴⁷ for w = 2⁻⁴⁴ wherever |G'·r| ≥ 1/8 (about
+    // 0.5 or more round the paper's path); a narrower band would spare more evaluations but
+    // fail the certificate more often.
+    const WIDTH: f64 = 1.0 / (1u64 << 44) as f64;
     // A Newton step of relative size δ leaves an error of order δ² (times G''/G' · u, of order
     // 1 here): one of 2⁻²⁶ or less leaves the estimate well inside the width.
     const SETTLED: f64 = 1.0 / (1u64 << 26) as f64;
