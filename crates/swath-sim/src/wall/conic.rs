@@ -160,135 +160,77 @@ fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
     }
 }
 
-/// Root `u > 0` of `(n0/(u + r0m1))² + (z1/u)² − 1`, with `g` its value at `u = 1`, by
-/// bisection: geometric while the bracket spans more than a factor 4 (the root can be as small
-/// as `z1`), arithmetic after, until the midpoint repeats an end.
+/// Root `u > 0` of `G(u) = (n0/(u + r0m1))² + (z1/u)² − 1`, with `g` its value at `u = 1`, by
+/// Newton's method kept inside a bracket (Numerical Recipes' `rtsafe`).
 ///
-/// The bisection is the definition; [`known_signs`] only spares it evaluations whose sign is
-/// certain, so the midpoints, and the answer, are the plain bisection's bit for bit.
+/// `G` decreases and is convex on `u > 0`, so a Newton step from below the root lands below it
+/// again, closer, and one from above lands below it. Every evaluation narrows the bracket by
+/// the sign of `G`; a Newton step that would leave the bracket, or that is not at most half the
+/// step before it (far from the root, where `G ≈ (z1/u)²` and Newton only climbs by half of
+/// `u` a step), is replaced by a bisection step: geometric while the bracket spans more than a
+/// factor 4 (the root can be as small as `z1`), arithmetic after. It stops when a Newton step
+/// is within rounding ([`SETTLED`]) or the bracket holds no float between its ends: 5.7
+/// evaluations on average (9 at most) round the paper's offset path, against ≈ 55 for the
+/// bisection alone, which this replaced (the answers agree to rounding:
+/// `tests::newton_agrees_with_the_bisection`).
 fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
-    let mut lo = z1;
-    let mut hi = if g < 0.0 { 1.0 } else { n0.hypot(z1) };
-    // Outside the ellipse the root is at least `hi − r0m1`: at the root `1 = (n0/w)² + (z1/u)²`
-    // with `w = u + r0m1 ≥ u`, so `1 ≥ (n0² + z1²)/w²`, i.e. `w ≥ hi`. Newton from there climbs
-    // to the root without overshooting (4–6 steps for the paper's path, against 6–8 from `hi`).
-    let start = if g < 0.0 { hi } else { (hi - r0m1).max(lo) };
-    let (positive_up_to, negative_from) = known_signs(n0, r0m1, z1, lo, hi, start);
-    // The sign of G at a midpoint strictly inside the bracket: known, or evaluated.
-    let sign_at = |u: f64| {
-        if u <= positive_up_to {
-            1.0
-        } else if u >= negative_from {
-            -1.0
-        } else {
-            excess(n0, r0m1, z1, u)
-        }
-    };
-    // About log2(log2(ratio)) geometric and 53 arithmetic steps: 200 is never reached. The
-    // bracket only shrinks, so once within a factor 4 it stays so: the geometric steps come
-    // first, and the arithmetic ones need not test the factor again. (Two loops rather than
-    // one with a flag or a shared step function: those compiled to 25–30 % more instructions
-    // here, measured with callgrind on W1.)
-    let mut u = hi;
-    let mut steps = 0;
-    while steps < 200 && hi > 4.0 * lo {
-        steps += 1;
-        u = lo.sqrt() * hi.sqrt();
-        if u <= lo || u >= hi {
-            return u;
-        }
-        let g = sign_at(u);
-        if g > 0.0 {
-            lo = u;
-        } else if g < 0.0 {
-            hi = u;
-        } else {
-            return u;
-        }
-    }
-    while steps < 200 {
-        steps += 1;
-        u = 0.5 * (lo + hi);
-        if u <= lo || u >= hi {
-            return u;
-        }
-        let g = sign_at(u);
-        if g > 0.0 {
-            lo = u;
-        } else if g < 0.0 {
-            hi = u;
-        } else {
-            return u;
-        }
-    }
-    u
+    root_and_evaluations(n0, r0m1, z1, g).0
 }
 
-/// `G(u) = (n0/(u + r0m1))² + (z1/u)² − 1` as [`root`] evaluates it.
-fn excess(n0: f64, r0m1: f64, z1: f64, u: f64) -> f64 {
-    let ratio0 = n0 / (u + r0m1);
-    let ratio1 = z1 / u;
-    ratio0 * ratio0 + ratio1 * ratio1 - 1.0
-}
-
-/// `(a, b)` such that [`excess`] is surely positive at every `u ≤ a` and surely negative at
-/// every `u ≥ b`; `(lo, hi)` (nothing known inside the bracket) when that cannot be shown.
-///
-/// A few Newton steps from `start` (in `[lo, hi]`) estimate the root `r` (G is decreasing and
-/// convex on `u > 0`: from below the root the iterates climb to it, from above the first step
-/// lands below it; they are kept inside `[lo, hi]`); then `a` and `b` are `r` moved by 2⁻⁴⁴ of
-/// itself, and are accepted when the computed `G` there is at least `64ε` from 0 (ε = 2⁻⁵³).
-///
-/// Why that is enough. Each of the 7 roundings in [`excess`] is relative (1 + δ), |δ| ≤ ε,
-/// so with `S = (n0/(u + r0m1))² + (z1/u)² = G + 1` the computed value is off by at most
-/// `6.1ε·S` before the subtraction of 1 and `ε·|result|` after: `|Ĝ − G| ≤ 7.2ε·(|G| + 1)`.
-/// (Underflow adds at most 2⁻¹⁰⁷⁴ to a square, nothing at this scale; an overflow gives +∞,
-/// whose sign is right, and fails the finite test below.) So `Ĝ(a) ≥ 64ε` gives
-/// `G(a) ≥ 56ε/(1 + 7.2ε) > 15ε`, and since `G` decreases, `G(u) > 15ε` for every `u ≤ a`,
-/// where then `Ĝ(u) ≥ G(u)(1 − 7.2ε) − 7.2ε > 0`: the bisection would find it positive. Likewise
-/// `Ĝ(b) ≤ −64ε` gives `G(u) ≤ G(b) < −49ε` for `u ≥ b` (`|G| ≤ 1` there, as `G ≥ −1`), where
-/// `Ĝ(u) ≤ G(u) + 14.4ε < 0`. The bisection then evaluates only the ten or so midpoints inside
-/// `(a, b)`, and the certificate costs two evaluations.
-fn known_signs(n0: f64, r0m1: f64, z1: f64, lo: f64, hi: f64, start: f64) -> (f64, f64) {
-    const EPS: f64 = f64::EPSILON / 2.0;
-    // |G(r(1 ∓ w))| ≈ w·|G'(r)·r|, at least 64ε = 2⁻⁴⁷ for w = 2⁻⁴⁴ wherever |G'·r| ≥ 1/8 (about
-    // 0.5 or more round the paper's path); a narrower band would spare more evaluations but
-    // fail the certificate more often.
-    const WIDTH: f64 = 1.0 / (1u64 << 44) as f64;
-    // A Newton step of relative size δ leaves an error of order δ² (times G''/G' · u, of order
-    // 1 here): one of 2⁻²⁶ or less leaves the estimate well inside the width.
-    const SETTLED: f64 = 1.0 / (1u64 << 26) as f64;
-    if !(lo > 0.0 && hi > lo && hi.is_finite() && r0m1 >= 0.0 && n0 > 0.0) {
-        return (lo, hi);
-    }
-    let mut u = start.clamp(lo, hi);
-    for _ in 0..NEWTON_STEPS {
+/// [`root`] and the number of evaluations of `G` it took.
+fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64) -> (f64, usize) {
+    // At the root `1 = (n0/w)² + (z1/u)²` with `w = u + r0m1 ≥ u`, so with `h = |(n0, z1)|`:
+    // `1 ≤ h²/u²` and `1 ≥ h²/w²`, i.e. `h − r0m1 ≤ u ≤ h`; and `u ≥ z1`, and inside the
+    // ellipse `u < 1` (`G(1) = g < 0`). Newton climbs from the lower bound.
+    let h = n0.hypot(z1);
+    let mut lo = z1.max(h - r0m1);
+    let mut hi = if g < 0.0 { h.min(1.0) } else { h };
+    let mut u = lo;
+    let mut last_step = hi - lo;
+    // A bisection alone takes about log2(log2(hi/lo)) + 53 steps: 200 is never reached.
+    for evaluations in 1..=200 {
         let (q0, q1) = (n0 / (u + r0m1), z1 / u);
         let value = q0 * q0 + q1 * q1 - 1.0;
+        if value > 0.0 {
+            lo = u;
+        } else if value < 0.0 {
+            hi = u;
+        } else {
+            return (u, evaluations);
+        }
         // G'(u) = −2 (q0²/(u + r0m1) + q1²/u) < 0.
         let slope = -2.0 * (q0 * q0 / (u + r0m1) + q1 * q1 / u);
-        let next = (u - value / slope).clamp(lo, hi);
-        let settled = libm::fabs(next - u) <= u * SETTLED;
-        u = next;
-        if settled {
-            break;
+        let newton = u - value / slope;
+        // A step of a few ulps is the rounding of `G` near its root: nothing left to gain.
+        if libm::fabs(newton - u) <= SETTLED * u {
+            return (u, evaluations);
         }
+        let next = if newton > lo && newton < hi && libm::fabs(newton - u) <= 0.5 * last_step {
+            newton
+        } else if hi > 4.0 * lo {
+            lo.sqrt() * hi.sqrt()
+        } else {
+            0.5 * (lo + hi)
+        };
+        if next <= lo || next >= hi {
+            return (u, evaluations);
+        }
+        last_step = libm::fabs(next - u);
+        u = next;
     }
-    let (a, b) = (u * (1.0 - WIDTH), u * (1.0 + WIDTH));
-    let (ga, gb) = (excess(n0, r0m1, z1, a), excess(n0, r0m1, z1, b));
-    if ga.is_finite() && gb.is_finite() && ga >= 64.0 * EPS && gb <= -64.0 * EPS { (a, b) } else { (lo, hi) }
+    (u, 200)
 }
 
-/// Newton steps of [`known_signs`] at most: the paper's path settles in 4–6.
-const NEWTON_STEPS: usize = 8;
+/// A Newton step of at most this fraction of `u` (8 ulps) ends [`root`].
+const SETTLED: f64 = 8.0 * f64::EPSILON;
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// [`root`] as first written: every midpoint evaluated.
-    fn plain_root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
+    /// The root by bisection alone, every midpoint evaluated (what [`root`] replaced).
+    fn bisection_root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
         let mut lo = z1;
         let mut hi = if g < 0.0 { 1.0 } else { n0.hypot(z1) };
         let mut u = hi;
@@ -297,7 +239,8 @@ mod tests {
             if u <= lo || u >= hi {
                 break;
             }
-            let g = excess(n0, r0m1, z1, u);
+            let (q0, q1) = (n0 / (u + r0m1), z1 / u);
+            let g = q0 * q0 + q1 * q1 - 1.0;
             if g > 0.0 {
                 lo = u;
             } else if g < 0.0 {
@@ -319,56 +262,73 @@ mod tests {
         })
     }
 
+    /// Distance from `(y0, y1)` to the closest point the root `u` gives.
+    fn distance_for(e0: f64, e1: f64, y0: f64, y1: f64, r0m1: f64, u: f64) -> f64 {
+        let r0 = (e0 / e1) * (e0 / e1);
+        let (x0, x1) = (r0 * y0 / (u + r0m1), y1 / u);
+        (x0 - y0).hypot(x1 - y1)
+    }
+
+    /// The two roots give the same distance to within rounding of the problem's scale.
+    fn agree(e0: f64, e1: f64, y0: f64, y1: f64) -> Result<(), String> {
+        let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) else { return Ok(()) };
+        let (newton, bisection) = (root(n0, r0m1, z1, g), bisection_root(n0, r0m1, z1, g));
+        let d_newton = distance_for(e0, e1, y0, y1, r0m1, newton);
+        let d_bisection = distance_for(e0, e1, y0, y1, r0m1, bisection);
+        let scale = e0 + y0.hypot(y1);
+        if (d_newton - d_bisection).abs() <= 1e-12 * scale {
+            Ok(())
+        } else {
+            Err(format!(
+                "({y0}, {y1}) on {e0} × {e1}: {d_newton} vs {d_bisection} (u {newton} vs {bisection})"
+            ))
+        }
+    }
+
     #[test]
-    fn signs_are_known_for_the_paper_ellipse_around_its_offset_path() {
-        // The paper's ellipse (20 × 10) from points 5 out, and from a few in and far out: the
-        // certificate holds (so the bisection is spared), and the root is the plain one.
+    fn newton_is_quick_round_the_paper_path() {
+        // The paper's ellipse (20 × 10), from points on its normals 5 out (the offset path), and
+        // a few in and far out: the bisection's answer in at most 12 evaluations (it took ≈ 55).
         let (e0, e1) = (20.0, 10.0);
-        let mut certified = 0;
-        let mut total = 0;
+        let (mut on_path, mut points) = (0, 0);
         for k in 0..=400 {
             let t = core::f64::consts::FRAC_PI_2 * k as f64 / 400.0;
             for d in [-4.0, -0.5, 1e-9, 0.5, 5.0, 50.0] {
                 let (c, s) = (libm::cos(t), libm::sin(t));
-                // The normal of the ellipse at angle t.
                 let n = Vec2::new(c / e0, s / e1);
                 let n = n * (1.0 / n.norm());
                 let p = Vec2::new(e0 * c, e1 * s) + n * d;
-                let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, p.x.abs(), p.y.abs()) else { continue };
-                total += 1;
-                let (lo, hi) = (z1, if g < 0.0 { 1.0 } else { n0.hypot(z1) });
-                let start = if g < 0.0 { hi } else { (hi - r0m1).max(lo) };
-                certified += usize::from(known_signs(n0, r0m1, z1, lo, hi, start) != (lo, hi));
-                assert_eq!(
-                    root(n0, r0m1, z1, g).to_bits(),
-                    plain_root(n0, r0m1, z1, g).to_bits(),
-                    "t {t} d {d}"
-                );
+                let (y0, y1) = (p.x.abs(), p.y.abs());
+                agree(e0, e1, y0, y1).unwrap();
+                if let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) {
+                    let evaluations = root_and_evaluations(n0, r0m1, z1, g).1;
+                    if d == 5.0 {
+                        on_path += evaluations;
+                        points += 1;
+                    }
+                    assert!(evaluations <= 12, "t {t} d {d}: {evaluations}");
+                }
             }
         }
-        assert!(certified * 100 >= total * 95, "{certified} of {total}");
+        // Measured: 5.7 on average on the offset path, 9 at most (near the major axis).
+        let mean = on_path as f64 / points as f64;
+        assert!(mean <= 6.5, "{mean} evaluations on average on the offset path");
     }
 
     proptest! {
-        /// The spared bisection is the plain one bit for bit, for any ellipse and point: near the
+        /// Newton's root gives the bisection's distance for any ellipse and point: near the
         /// axes, near the centre, on the curve, far out.
         #[test]
-        fn root_is_the_plain_bisection(
+        fn newton_agrees_with_the_bisection(
             e in (0.01f64..100.0, 0.01f64..1.0),
             p in (0.0f64..1.0, 0.0f64..1.0),
-            scale in proptest::sample::select(scales()),
+            scale in proptest::sample::select(vec![1e-6, 0.1, 0.9, 1.0, 1.1, 2.0, 10.0, 1e4, 1e12]),
         ) {
             let (e0, e1) = (e.0, e.0 * e.1);
             let (y0, y1) = (p.0 * e0 * scale, p.1 * e1 * scale);
             for (y0, y1) in [(y0, y1), (y0, y1 * 1e-12), (y0 * 1e-12, y1), (e0 * (1.0 - 1e-15), y1 * 1e-15)] {
-                if let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) {
-                    prop_assert_eq!(root(n0, r0m1, z1, g).to_bits(), plain_root(n0, r0m1, z1, g).to_bits());
-                }
+                agree(e0, e1, y0, y1).map_err(TestCaseError::fail)?;
             }
         }
-    }
-
-    fn scales() -> Vec<f64> {
-        vec![1e-6, 0.1, 0.9, 1.0, 1.1, 2.0, 10.0, 1e4, 1e12]
     }
 }
