@@ -165,15 +165,15 @@ impl RayWorld<'_> {
     /// frame) to the nearest wall or body hit within `max_range`; bodies only if
     /// `detect_robots`.
     pub fn cast(&self, origin: Vec2, angle: f64, max_range: f64, detect_robots: bool) -> Option<f64> {
-        self.cast_near(self.wall.map(NearWall::from).as_ref(), origin, angle, max_range, detect_robots)
+        self.cast_near(&Prepared::whole(self), origin, angle, max_range, detect_robots)
     }
 
-    /// [`RayWorld::cast`] with the wall as `wall` sees it (this world's wall, [`Wall::near`]
-    /// the ray's origin or whole), so the same bits. One direction serves the wall and the
-    /// bodies: [`Wall::cast_ray`] is [`Wall::cast_ray_toward`] at `Vec2::from_angle(angle)`.
+    /// [`RayWorld::cast`] with this world as `prepared` holds it (the same bits). One direction
+    /// serves the wall and the bodies: [`Wall::cast_ray`] is [`Wall::cast_ray_toward`] at
+    /// `Vec2::from_angle(angle)`.
     fn cast_near(
         &self,
-        wall: Option<&NearWall<'_>>,
+        prepared: &Prepared<'_>,
         origin: Vec2,
         angle: f64,
         max_range: f64,
@@ -184,18 +184,47 @@ impl RayWorld<'_> {
             return None;
         }
         let dir = Vec2::from_angle(angle);
-        let mut best = wall.and_then(|w| w.cast_ray_toward(origin, dir, max_range));
-        if detect_robots && !self.bodies.is_empty() {
-            for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
-                if Some(i) == self.skip {
-                    continue;
-                }
-                if let Some(t) = ray_disc(origin, dir, centre, radius).filter(|t| *t <= max_range) {
-                    best = Some(best.map_or(t, |b: f64| b.min(t)));
+        let mut best = prepared.wall.as_ref().and_then(|w| w.cast_ray_toward(origin, dir, max_range));
+        let mut nearest = |hit: Option<f64>| {
+            if let Some(t) = hit.filter(|t| *t <= max_range) {
+                best = Some(best.map_or(t, |b: f64| b.min(t)));
+            }
+        };
+        if detect_robots {
+            match prepared.discs {
+                // Made from `origin` (see `Prepared::discs`).
+                Some(discs) => discs.iter().for_each(|d| nearest(d.cast(dir))),
+                None => {
+                    for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
+                        if Some(i) != self.skip {
+                            nearest(ray_disc(origin, dir, centre, radius));
+                        }
+                    }
                 }
             }
         }
         best
+    }
+}
+
+/// A [`RayWorld`] made ready for rays from one point: its wall as [`Wall::near`] that point sees
+/// it (or whole), and its bodies seen from there. Casts through it give the bits of
+/// [`RayWorld::cast`].
+struct Prepared<'a> {
+    /// The world's wall, near the rays' origin or whole ([`NearWall::cast_ray_toward`] is
+    /// [`Wall::cast_ray_toward`] bit for bit).
+    wall: Option<NearWall<'a>>,
+    /// When given, the world's bodies but the skipped one, in order, each made by
+    /// [`DiscFromOrigin::new`] from the origin of every ray cast through this (a centred
+    /// ring's centre): they stand for the bodies, since [`ray_disc`] is their
+    /// [`DiscFromOrigin::cast`].
+    discs: Option<&'a [DiscFromOrigin]>,
+}
+
+impl<'a> Prepared<'a> {
+    /// Nothing prepared: the whole wall, and the bodies tested as they are.
+    fn whole(world: &RayWorld<'a>) -> Prepared<'a> {
+        Prepared { wall: world.wall.map(NearWall::from), discs: None }
     }
 }
 
@@ -376,33 +405,66 @@ impl BodyGrid {
 /// 10⁻¹², far above the rounding of `|w|²`, so `|w| > r` for certain and `c > 0`) heading away
 /// (`b ≥ 0`), or whose line passes outside it (`r² − |h|² < 0`), misses — exactly the cases the
 /// closed form below returns `None` for, so the results are the same bit for bit.
+///
+/// It is [`DiscFromOrigin::new`]`(origin, centre, radius)` then [`DiscFromOrigin::cast`]`(dir)`:
+/// the work that does not depend on the direction comes first, so that the rays of a ring,
+/// which share their origin, do it once per disc.
 pub fn ray_disc(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f64> {
-    let w = origin - centre;
-    if w.dot(w) > radius * radius * (1.0 + 1e-12) {
+    DiscFromOrigin::new(origin, centre, radius).cast(dir)
+}
+
+/// A disc as the rays from one origin see it: the part of [`ray_disc`] that does not depend on
+/// the ray's direction. A centred ring ([`RangeRing::measure`]) makes one per body and casts
+/// all its rays against them; since [`ray_disc`] is made of these two steps, the hits are its
+/// own, bit for bit.
+#[derive(Debug, Clone, Copy)]
+struct DiscFromOrigin {
+    /// `origin − centre`, length unit.
+    w: Vec2,
+    /// The disc's radius, length unit, and its square.
+    radius: f64,
+    radius_sq: f64,
+    /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
+    clearly_outside: bool,
+}
+
+impl DiscFromOrigin {
+    /// The disc of `radius` about `centre` seen from `origin` (world frame, length unit).
+    fn new(origin: Vec2, centre: Vec2, radius: f64) -> DiscFromOrigin {
+        let w = origin - centre;
+        let radius_sq = radius * radius;
+        DiscFromOrigin { w, radius, radius_sq, clearly_outside: w.dot(w) > radius_sq * (1.0 + 1e-12) }
+    }
+
+    /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
+    fn cast(&self, dir: Vec2) -> Option<f64> {
+        let (w, radius) = (self.w, self.radius);
+        if self.clearly_outside {
+            let b = w.dot(dir);
+            if b >= 0.0 {
+                return None;
+            }
+            let h = w - dir * b;
+            if self.radius_sq - h.dot(h) < 0.0 {
+                return None;
+            }
+        }
+        let n = w.norm();
+        let c = (n - radius) * (n + radius);
+        if c <= 0.0 {
+            return Some(0.0);
+        }
         let b = w.dot(dir);
         if b >= 0.0 {
-            return None;
+            return None; // outside and heading away (or tangent going away)
         }
         let h = w - dir * b;
-        if radius * radius - h.dot(h) < 0.0 {
+        let disc = self.radius_sq - h.dot(h);
+        if disc < 0.0 {
             return None;
         }
+        Some(c / (-b + libm::sqrt(disc)))
     }
-    let n = w.norm();
-    let c = (n - radius) * (n + radius);
-    if c <= 0.0 {
-        return Some(0.0);
-    }
-    let b = w.dot(dir);
-    if b >= 0.0 {
-        return None; // outside and heading away (or tangent going away)
-    }
-    let h = w - dir * b;
-    let disc = radius * radius - h.dot(h);
-    if disc < 0.0 {
-        return None;
-    }
-    Some(c / (-b + libm::sqrt(disc)))
 }
 
 /// One range sensor: a mount and the parameters.
@@ -434,16 +496,11 @@ impl RangeFinder {
     /// The true distance from the sensor to the nearest hit of its rays within `max_range`,
     /// for a robot at `pose` (world frame): what step 1 of the model starts from.
     pub fn true_distance(&self, world: &RayWorld<'_>, pose: Pose) -> Option<f64> {
-        self.true_distance_near(world, world.wall.map(NearWall::from).as_ref(), pose)
+        self.true_distance_near(world, &Prepared::whole(world), pose)
     }
 
-    /// [`RangeFinder::true_distance`] with `world`'s wall as `wall` sees it (the same bits).
-    fn true_distance_near(
-        &self,
-        world: &RayWorld<'_>,
-        wall: Option<&NearWall<'_>>,
-        pose: Pose,
-    ) -> Option<f64> {
+    /// [`RangeFinder::true_distance`] with `world` as `prepared` holds it (the same bits).
+    fn true_distance_near(&self, world: &RayWorld<'_>, prepared: &Prepared<'_>, pose: Pose) -> Option<f64> {
         let p = &self.params;
         let origin = if self.mount.position == Vec2::ZERO {
             pose.position()
@@ -452,13 +509,13 @@ impl RangeFinder {
         };
         let axis = pose.phi + self.mount.angle;
         if p.rays <= 1 {
-            return world.cast_near(wall, origin, axis, p.max_range, p.detect_robots);
+            return world.cast_near(prepared, origin, axis, p.max_range, p.detect_robots);
         }
         let step = p.aperture / f64::from(p.rays - 1);
         (0..p.rays)
             .filter_map(|j| {
                 let offset = -0.5 * p.aperture + step * f64::from(j);
-                world.cast_near(wall, origin, axis + offset, p.max_range, p.detect_robots)
+                world.cast_near(prepared, origin, axis + offset, p.max_range, p.detect_robots)
             })
             .min_by(f64::total_cmp)
     }
@@ -466,18 +523,18 @@ impl RangeFinder {
     /// This period's return for a robot at `pose` (world frame), drawing from `rng` (the
     /// stream of this sensor: [`Device::Range`]). See the module docs for the model.
     pub fn measure(&self, world: &RayWorld<'_>, pose: Pose, rng: &mut Rng) -> Option<WallReturn> {
-        self.measure_near(world, world.wall.map(NearWall::from).as_ref(), pose, rng)
+        self.measure_near(world, &Prepared::whole(world), pose, rng)
     }
 
-    /// [`RangeFinder::measure`] with `world`'s wall as `wall` sees it (the same bits).
+    /// [`RangeFinder::measure`] with `world` as `prepared` holds it (the same bits).
     fn measure_near(
         &self,
         world: &RayWorld<'_>,
-        wall: Option<&NearWall<'_>>,
+        prepared: &Prepared<'_>,
         pose: Pose,
         rng: &mut Rng,
     ) -> Option<WallReturn> {
-        let t = self.true_distance_near(world, wall, pose)?;
+        let t = self.true_distance_near(world, prepared, pose)?;
         let reading = self.reading(t, rng)?;
         let range = if self.along == 0.0 { reading } else { reading + self.along };
         Some(WallReturn { mount_angle: self.mount.angle, range })
@@ -558,6 +615,8 @@ pub struct RangeRing {
     centred: bool,
     /// Storage for the wall segments near the robot ([`Wall::near`]).
     near: NearScratch,
+    /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
+    discs: Vec<DiscFromOrigin>,
 }
 
 impl RangeRing {
@@ -592,6 +651,7 @@ impl RangeRing {
             axes,
             centred,
             near: NearScratch::default(),
+            discs: Vec::new(),
         }
     }
 
@@ -615,19 +675,28 @@ impl RangeRing {
     /// Measures every sensor for a robot at `pose` (world frame) and keeps the readings, which
     /// it returns: entry `k` is mount `k`'s return, `None` where it returned nothing.
     ///
-    /// When every sensor sits at the centre, the wall's segments within the longest range are
-    /// found once for all the rays ([`Wall::near`]; the same bits as a cast per ray).
+    /// When every sensor sits at the centre, all rays start there: the wall's segments within
+    /// the longest range are found once for all of them ([`Wall::near`]), and so is the part of
+    /// every body's test that does not depend on the direction ([`DiscFromOrigin`]); the same
+    /// bits as a cast per ray.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
-        let wall = world.wall.map(|w| {
-            if self.centred {
-                let range = self.sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
-                w.near(pose.position(), range, &mut self.near)
-            } else {
-                NearWall::from(w)
+        let prepared = if self.centred {
+            let centre = pose.position();
+            let range = self.sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
+            self.discs.clear();
+            if self.detects_robots() {
+                let seen = world.bodies.iter().enumerate().filter(|&(i, _)| Some(i) != world.skip);
+                self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
             }
-        });
+            Prepared {
+                wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
+                discs: Some(&self.discs),
+            }
+        } else {
+            Prepared::whole(world)
+        };
         for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
-            *reading = sensor.measure_near(world, wall.as_ref(), pose, rng);
+            *reading = sensor.measure_near(world, &prepared, pose, rng);
         }
         &self.readings
     }
@@ -830,7 +899,60 @@ impl Preset {
 
 #[cfg(test)]
 mod tests {
+    use proptest::prelude::*;
+
     use super::*;
+    use crate::wall::WallShape;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// A centred ideal ring's readings (its wall patch, its bodies seen once from the
+        /// centre) are `RayWorld::cast` of each mount's ray, bit for bit: with bodies around,
+        /// on the origin, overlapping it, tangent to rays, the skipped one among them, and a
+        /// wall through the scene.
+        #[test]
+        fn centred_ring_readings_are_ray_world_casts_bit_for_bit(
+            raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..12),
+            skip in proptest::option::of(0usize..12),
+            skip_own in any::<bool>(),
+            touching in 0usize..4,
+            phi in -PI..PI,
+            mounts in proptest::collection::vec(-PI..PI, 1..12),
+            range in 0.5..12.0f64,
+            with_wall in any::<bool>(),
+        ) {
+            let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
+            // The ring's own body, usually skipped (otherwise every ray starts inside it).
+            let own = bodies.len();
+            bodies.push((Vec2::ZERO, 0.5));
+            let skip = if skip_own { Some(own) } else { skip };
+            // A body whose rim passes through the origin or within rounding of it, and one
+            // whose rim the first mount's ray grazes.
+            let rim = [1.0, 1.0 - 1e-13, 1.0 + 1e-13, 0.75][touching];
+            bodies.push((Vec2::new(1.0, 0.0), rim));
+            let axis = phi + mounts[0];
+            bodies.push((Vec2::from_angle(axis) * 3.0 + Vec2::from_angle(axis + FRAC_PI_2), 1.0));
+            let wall = Wall::new(&WallShape::Polyline {
+                points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
+                closed: true,
+            })
+            .unwrap();
+            let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip };
+            let spec = RangeSpec {
+                mounts: mounts.iter().copied().map(Mount::at_centre).collect(),
+                params: RangeParams { detect_robots: true, ..RangeParams::ideal(range) },
+            };
+            let mut ring = RangeRing::new(&spec, 0, 1);
+            let pose = Pose::new(0.0, 0.0, phi);
+            ring.measure(&world, pose);
+            for (k, m) in spec.mounts.iter().enumerate() {
+                let cast = world.cast(pose.position(), pose.phi + m.angle, range, true);
+                let reading = ring.readings()[k].map(|r| r.range);
+                prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            }
+        }
+    }
 
     #[test]
     fn quantise_and_ir_reading() {
