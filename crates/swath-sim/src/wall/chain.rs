@@ -58,8 +58,145 @@ pub(super) struct Chain {
     closed: bool,
     /// On-wall band, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
-    /// Per segment, `b − a` and its [`parallel_tolerance`], for [`Chain::segments_near`].
-    edges: Vec<(Vec2, f64)>,
+    /// The BVH's leaf boxes on a grid, for [`Chain::segments_near`].
+    grid: SegmentGrid,
+}
+
+/// The leaf boxes of a chain's BVH on a uniform grid, so that the segments whose box meets a
+/// square ([`Chain::segments_near`]) are found in a few runs of one array instead of by a
+/// traversal of the BVH.
+///
+/// A segment is listed in every cell its box meets, and a query reports it only from the first
+/// cell (lowest column and row) that both its box and the query's square meet, so once: from a
+/// cell in its box's first column or the square's, and in its box's first row or the square's
+/// (a listed cell's column is at least the box's first, a visited one's at least the square's,
+/// so the larger of the two firsts is the column in either of them). Cell
+/// coordinates, `⌊(x − origin)/cell⌋` clamped to the grid, are monotone in `x` (every rounding
+/// is), so a box `[b₀, b₁]` and a square `[q₀, q₁]` that meet (`b₀ ≤ q₁`, `q₀ ≤ b₁` on each
+/// axis, the test of parry's `BvhNode::intersects`) have overlapping cell ranges: that first
+/// common cell exists, and the query visits it. Each reported segment passes parry's own box
+/// test, so the segments found are exactly the leaves the BVH's traversal reaches with that
+/// test (it prunes only nodes whose box misses the square, and a node's box holds its
+/// leaves'), in another order.
+#[derive(Debug, Clone)]
+struct SegmentGrid {
+    /// Lower-left corner of cell (0, 0), length units.
+    origin: Vec2,
+    /// Side of a cell, length units.
+    cell: f64,
+    columns: usize,
+    rows: usize,
+    /// `starts[c]..starts[c + 1]` is cell `c`'s run of `entries` (cells in row-major order).
+    starts: Vec<u32>,
+    /// Per cell, the segments whose box meets it.
+    entries: Vec<GridEntry>,
+    /// Every segment as [`Chain::segments_near`] reports it (its `pa`, `pb` set per query).
+    segments: Vec<NearSegment>,
+}
+
+/// A segment listed in a cell of a [`SegmentGrid`].
+#[derive(Debug, Clone, Copy, Default)]
+struct GridEntry {
+    /// Index in [`SegmentGrid::segments`].
+    segment: u32,
+    /// The cell's column.
+    column: u32,
+    /// Whether the cell is in the first column, and in the first row, that the box meets.
+    first_column: bool,
+    first_row: bool,
+}
+
+impl SegmentGrid {
+    /// Cells are this many times the mean side of a segment's box (the longer one): a ring's
+    /// square of a dozen segments meets a few cells, each with a few segments.
+    const CELL_PER_SEGMENT: f64 = 8.0;
+    /// Most cells per segment (and at least this many in all).
+    const MAX_CELLS_PER_SEGMENT: usize = 4;
+
+    /// The grid of `segments` (each with its leaf box).
+    fn new(segments: Vec<NearSegment>) -> SegmentGrid {
+        let inf = f64::INFINITY;
+        let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
+        let mut sides = 0.0;
+        for s in &segments {
+            let (mins, maxs) = (from_parry(s.aabb.mins), from_parry(s.aabb.maxs));
+            (lo.x, lo.y, hi.x, hi.y) =
+                (lo.x.min(mins.x), lo.y.min(mins.y), hi.x.max(maxs.x), hi.y.max(maxs.y));
+            sides += (maxs.x - mins.x).max(maxs.y - mins.y);
+        }
+        if segments.is_empty() {
+            (lo, hi) = (Vec2::ZERO, Vec2::ZERO);
+        }
+        let mean = sides / segments.len().max(1) as f64;
+        let mut cell = Self::CELL_PER_SEGMENT * mean;
+        if !(cell.is_finite() && cell > 0.0) {
+            cell = (hi.x - lo.x).max(hi.y - lo.y).max(1.0);
+        }
+        let max_cells = (Self::MAX_CELLS_PER_SEGMENT * segments.len())
+            .clamp(Self::MAX_CELLS_PER_SEGMENT, u32::MAX as usize);
+        let mut grid = SegmentGrid {
+            origin: lo,
+            cell,
+            columns: 1,
+            rows: 1,
+            starts: Vec::new(),
+            entries: Vec::new(),
+            segments: Vec::with_capacity(segments.len()),
+        };
+        loop {
+            // Casts saturate: a huge spread gives a huge count, and the loop enlarges cells.
+            grid.columns = ((hi.x - lo.x) / grid.cell) as usize + 1;
+            grid.rows = ((hi.y - lo.y) / grid.cell) as usize + 1;
+            if grid.columns.saturating_mul(grid.rows) <= max_cells {
+                break;
+            }
+            grid.cell *= 2.0;
+        }
+        // A counting sort of (segment, cell) pairs by cell; within a cell, segments in order.
+        let cells = grid.columns * grid.rows;
+        grid.starts = vec![0; cells + 1];
+        let ranges: Vec<_> = segments.iter().map(|s| grid.cell_range(s)).collect();
+        for ((c0, r0), (c1, r1)) in &ranges {
+            for row in *r0..=*r1 {
+                for column in *c0..=*c1 {
+                    grid.starts[row * grid.columns + column + 1] += 1;
+                }
+            }
+        }
+        for k in 0..cells {
+            grid.starts[k + 1] += grid.starts[k];
+        }
+        let mut next = grid.starts.clone();
+        grid.entries = vec![GridEntry::default(); grid.starts[cells] as usize];
+        for (i, &((c0, r0), (c1, r1))) in ranges.iter().enumerate() {
+            for row in r0..=r1 {
+                for column in c0..=c1 {
+                    let slot = &mut next[row * grid.columns + column];
+                    grid.entries[*slot as usize] = GridEntry {
+                        segment: i as u32,
+                        column: column as u32,
+                        first_column: column == c0,
+                        first_row: row == r0,
+                    };
+                    *slot += 1;
+                }
+            }
+        }
+        grid.segments = segments;
+        grid
+    }
+
+    /// Column and row of a point, clamped to the grid (monotone in each coordinate).
+    fn cell_coordinates(&self, p: Vec2) -> (usize, usize) {
+        let column = ((p.x - self.origin.x) / self.cell).max(0.0) as usize;
+        let row = ((p.y - self.origin.y) / self.cell).max(0.0) as usize;
+        (column.min(self.columns - 1), row.min(self.rows - 1))
+    }
+
+    /// The first and last (column, row) that a segment's box meets.
+    fn cell_range(&self, s: &NearSegment) -> ((usize, usize), (usize, usize)) {
+        (self.cell_coordinates(from_parry(s.aabb.mins)), self.cell_coordinates(from_parry(s.aabb.maxs)))
+    }
 }
 
 fn to_parry(v: Vec2) -> Vector {
@@ -137,19 +274,20 @@ impl Chain {
             indices.push([n - 1, 0]);
         }
         let scale = points.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
-        let edges = indices
-            .iter()
-            .map(|&[i, j]| {
-                let e = points[j as usize] - points[i as usize];
-                (e, parallel_tolerance(e))
-            })
-            .collect();
-        Chain {
-            polyline: Polyline::new(vertices, Some(indices)),
-            closed,
-            snap: ON_WALL_RELATIVE * scale,
-            edges,
-        }
+        let polyline = Polyline::new(vertices, Some(indices));
+        // Every leaf of the BVH, with its box exactly as a traversal tests it.
+        let mut segments = Vec::with_capacity(polyline.num_segments());
+        polyline.bvh().traverse(|node| {
+            if let Some(i) = node.leaf_data() {
+                let s = polyline.segment(i);
+                let (a, b) = (from_parry(s.a), from_parry(s.b));
+                let e = b - a;
+                let parallel = parallel_tolerance(e);
+                segments.push(NearSegment { a, b, e, parallel, pa: a, pb: b, aabb: node.aabb() });
+            }
+            TraversalAction::Continue
+        });
+        Chain { polyline, closed, snap: ON_WALL_RELATIVE * scale, grid: SegmentGrid::new(segments) }
     }
 
     pub(super) fn is_closed(&self) -> bool {
@@ -188,8 +326,38 @@ impl Chain {
     }
 
     /// Replaces `out` with the segments whose BVH leaf box meets the square of half-side
-    /// `half_width` around `centre` (length units; parry's inclusive box test).
+    /// `half_width` around `centre` (length units; parry's inclusive box test), in the grid's
+    /// order: the set the BVH's traversal finds ([`SegmentGrid`] says why).
     pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
+        out.clear();
+        let h = Vector::new(half_width, half_width);
+        let (lo, hi) = (to_parry(centre) - h, to_parry(centre) + h);
+        let query = BvhNode::leaf(Aabb::new(lo, hi), 0);
+        let grid = &self.grid;
+        let (c0, r0) = grid.cell_coordinates(from_parry(lo));
+        let (c1, r1) = grid.cell_coordinates(from_parry(hi));
+        for row in r0..=r1 {
+            // A row's cells c0..=c1 are one run of `entries`.
+            let first = row * grid.columns;
+            let run = grid.starts[first + c0] as usize..grid.starts[first + c1 + 1] as usize;
+            for e in &grid.entries[run] {
+                // Reported from the first cell that its box and the square both meet, once.
+                let first = (e.first_column || e.column as usize == c0) && (e.first_row || row == r0);
+                if let Some(s) = grid
+                    .segments
+                    .get(e.segment as usize)
+                    .filter(|s| first && BvhNode::leaf(s.aabb, 0).intersects(&query))
+                {
+                    out.push(NearSegment { pa: s.a - centre, pb: s.b - centre, ..*s });
+                }
+            }
+        }
+    }
+
+    /// [`Chain::segments_near`] by a traversal of the BVH (what the grid replaces), in the
+    /// traversal's order.
+    #[cfg(test)]
+    pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
         out.clear();
         let h = Vector::new(half_width, half_width);
         let query = BvhNode::leaf(Aabb::new(to_parry(centre) - h, to_parry(centre) + h), 0);
@@ -199,11 +367,8 @@ impl Chain {
             }
             if let Some(i) = node.leaf_data() {
                 let (a, b) = self.segment(i);
-                // `b − a` of the same points as `segment` gives: the same bits.
-                let (e, parallel) = self.edges.get(i as usize).copied().unwrap_or_else(|| {
-                    let e = b - a;
-                    (e, parallel_tolerance(e))
-                });
+                let e = b - a;
+                let parallel = parallel_tolerance(e);
                 out.push(NearSegment {
                     a,
                     b,
@@ -346,5 +511,95 @@ impl Chain {
             out.push(first);
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use core::f64::consts::TAU;
+
+    use proptest::prelude::*;
+
+    use super::*;
+
+    /// The segments `segments_near` and the BVH's traversal find, each as its ends' bits, sorted
+    /// (a segment found twice shows); every field of each of the grid's is one of the BVH's.
+    fn both(chain: &Chain, centre: Vec2, half_width: f64) -> (Vec<[u64; 4]>, Vec<[u64; 4]>) {
+        let key = |s: &NearSegment| [s.a.x, s.a.y, s.b.x, s.b.y].map(f64::to_bits);
+        let (mut grid, mut bvh) = (Vec::new(), Vec::new());
+        chain.segments_near(centre, half_width, &mut grid);
+        chain.segments_near_by_bvh(centre, half_width, &mut bvh);
+        let same_fields = |s: &NearSegment, list: &[NearSegment]| {
+            list.iter().any(|t| {
+                key(s) == key(t)
+                    && [s.e.x, s.e.y, s.parallel, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
+                        == [t.e.x, t.e.y, t.parallel, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
+                    && s.aabb == t.aabb
+            })
+        };
+        assert!(grid.iter().all(|s| same_fields(s, &bvh)), "{centre:?} {half_width}");
+        let (mut g, mut b): (Vec<_>, Vec<_>) =
+            (grid.iter().map(key).collect(), bvh.iter().map(key).collect());
+        g.sort_unstable();
+        b.sort_unstable();
+        (g, b)
+    }
+
+    /// W2's wall (1 200 segments on a circle of radius 200): the grid finds exactly the BVH's
+    /// segments near points on, inside and outside it, for a ring's reach and for others.
+    #[test]
+    fn segment_grid_finds_the_bvh_segments_on_w2_wall() {
+        let points: Vec<Vec2> = (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect();
+        let chain = Chain::new(&points, true);
+        for k in 0..500 {
+            let s = 0.0137 * f64::from(k);
+            let r = 200.0 + [-20.0, -5.0, 0.0, 5.0, 13.0][k as usize % 5];
+            let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
+            for half_width in [0.0, 1e-9, 3.0, 12.0, 12.000_000_1, 40.0] {
+                let (grid, bvh) = both(&chain, centre, half_width);
+                assert_eq!(grid, bvh, "{centre:?} {half_width}");
+            }
+        }
+        // On vertices, exactly, and far away.
+        for p in points.iter().step_by(11) {
+            let (grid, bvh) = both(&chain, *p, 12.0);
+            assert_eq!(grid, bvh);
+        }
+        let (grid, bvh) = both(&chain, Vec2::new(1e6, -3e5), 12.0);
+        assert!(grid.is_empty() && bvh.is_empty());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines (some points on a coarse grid: axis-aligned segments, boxes with a
+        /// side of 0, boxes whose edges are cell edges), random squares: the grid finds exactly
+        /// the segments the BVH's traversal finds.
+        #[test]
+        fn segment_grid_finds_the_bvh_segments(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            closed in any::<bool>(),
+            centre in (-30.0..30.0f64, -30.0..30.0f64),
+            on_vertex in any::<bool>(),
+            half_width in prop_oneof![Just(0.0), 0.0..1.0f64, 0.0..40.0f64],
+        ) {
+            let mut points: Vec<Vec2> = raw
+                .iter()
+                .map(|&(x, y, grid)| if grid { Vec2::new(x.round(), y.round()) } else { Vec2::new(x, y) })
+                .collect();
+            points.dedup();
+            if points.len() < 2 || (closed && points.len() < 3) || points.first() == points.last() {
+                return Ok(());
+            }
+            let chain = Chain::new(&points, closed);
+            let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
+            let (grid, bvh) = both(&chain, centre, half_width);
+            prop_assert_eq!(grid, bvh);
+        }
     }
 }
