@@ -193,7 +193,11 @@ impl RayWorld<'_> {
         if detect_robots {
             match prepared.discs {
                 // Made from `origin` (see `Prepared::discs`).
-                Some(discs) => discs.iter().for_each(|d| nearest(d.cast(dir))),
+                Some(discs) => {
+                    for d in discs.iter().filter(|d| !d.surely_missed_along(dir)) {
+                        nearest(d.cast(dir));
+                    }
+                }
                 None => {
                     for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
                         if Some(i) != self.skip {
@@ -436,18 +440,27 @@ impl DiscFromOrigin {
         DiscFromOrigin { w, radius, radius_sq, clearly_outside: w.dot(w) > radius_sq * (1.0 + 1e-12) }
     }
 
+    /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
+    /// misses: from clearly outside, heading away or passing beside (then [`DiscFromOrigin::cast`]
+    /// is `None`). Most rays of a ring miss most discs this way.
+    fn surely_missed_along(&self, dir: Vec2) -> bool {
+        let w = self.w;
+        if !self.clearly_outside {
+            return false;
+        }
+        let b = w.dot(dir);
+        if b >= 0.0 {
+            return true;
+        }
+        let h = w - dir * b;
+        self.radius_sq - h.dot(h) < 0.0
+    }
+
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
     fn cast(&self, dir: Vec2) -> Option<f64> {
         let (w, radius) = (self.w, self.radius);
-        if self.clearly_outside {
-            let b = w.dot(dir);
-            if b >= 0.0 {
-                return None;
-            }
-            let h = w - dir * b;
-            if self.radius_sq - h.dot(h) < 0.0 {
-                return None;
-            }
+        if self.surely_missed_along(dir) {
+            return None;
         }
         let n = w.norm();
         let c = (n - radius) * (n + radius);
