@@ -162,6 +162,10 @@ pub struct Crowd {
     cell: f64,
     /// The formation of each robot (world order).
     formation_of: Vec<u32>,
+    /// Each formation's robots, as a range of world indices.
+    robots_of: Vec<core::ops::Range<usize>>,
+    /// Largest body radius of all robots, length unit.
+    max_radius: f64,
     /// Scratch for the observer's view: every robot's row and errors.
     rows: Vec<RobotRow>,
     errors: Vec<ErrorRow>,
@@ -236,12 +240,14 @@ impl Crowd {
         let margin = wall.as_ref().map_or(0.0, ray_margin);
         let mut offset = 0;
         let mut formation_of = Vec::with_capacity(robots);
+        let mut robots_of = Vec::with_capacity(formations.len());
         let members: Vec<Member> = formations
             .into_iter()
             .enumerate()
             .map(|(k, scenario)| {
                 let n = scenario.formation.followers + 1;
                 let formation = Formation::new(scenario, wall.as_ref(), margin, offset);
+                robots_of.push(offset..offset + n);
                 offset += n;
                 formation_of.extend(std::iter::repeat_n(k as u32, n));
                 Member {
@@ -268,6 +274,8 @@ impl Crowd {
             grid: BodyGrid::new(),
             cell,
             formation_of,
+            robots_of,
+            max_radius,
             rows: Vec::with_capacity(robots),
             errors: Vec::with_capacity(robots),
             contacts: Vec::new(),
@@ -399,22 +407,33 @@ impl Crowd {
 
     /// Contacts between robots of different formations in the snapshot, counted as they begin
     /// (the test is the one a formation applies to its own robots).
+    ///
+    /// Each robot's contacts are searched in the grid, but only in formations that another
+    /// formation's body comes near ([`Crowd::alone_in_its_neighbourhood`]): a pair in contact
+    /// is found from its lower-numbered robot, whose formation such a pair makes not alone, so
+    /// the pairs are those of a search from every robot.
     fn cross_formation_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
-        let now = &mut self.contacts_now;
+        let mut now = core::mem::take(&mut self.contacts_now);
         now.clear();
-        for (i, &(p, radius)) in self.bodies.iter().enumerate() {
+        for k in 0..self.robots_of.len() {
+            if self.alone_in_its_neighbourhood(k) {
+                continue;
+            }
             let (bodies, formation_of) = (&self.bodies, &self.formation_of);
-            self.grid.for_each_near(bodies, p, radius, |j| {
-                let (q, other) = bodies[j];
-                let reach = radius + other;
-                if j > i
-                    && formation_of[j] != formation_of[i]
-                    && !clearly_farther(p - q, reach)
-                    && (p - q).norm() < reach
-                {
-                    now.push((i, j));
-                }
-            });
+            for i in self.robots_of[k].clone() {
+                let (p, radius) = bodies[i];
+                self.grid.for_each_near(bodies, p, radius, |j| {
+                    let (q, other) = bodies[j];
+                    let reach = radius + other;
+                    if j > i
+                        && formation_of[j] != formation_of[i]
+                        && !clearly_farther(p - q, reach)
+                        && (p - q).norm() < reach
+                    {
+                        now.push((i, j));
+                    }
+                });
+            }
         }
         now.sort_unstable();
         for &(i, j) in now.iter() {
@@ -423,8 +442,42 @@ impl Crowd {
                 observer.on_event(t, i + 1, &format!("robot_collision:{}", j + 1))?;
             }
         }
-        core::mem::swap(&mut self.contacts, &mut self.contacts_now);
+        self.contacts_now = core::mem::replace(&mut self.contacts, now);
         Ok(())
+    }
+
+    /// True when no body of another formation comes within reach of a contact with formation
+    /// `k`'s robots in the snapshot, for certain; one grid query round the formation, where a
+    /// search from each of its robots makes one each.
+    ///
+    /// Why it is safe. With `c` the centre of the box of the formation's centres and `h` its
+    /// half-diagonal, every robot `i` of it has `|p_i − c| ≤ h`; a body `j` in contact with one
+    /// has `|p_i − p_j| < r_i + r_j ≤ 2 r_max`, so `|p_j − c| < h + 2 r_max`. The query's reach
+    /// exceeds that by a relative 10⁻⁹ and 10⁻⁹ of the coordinates' size (far above the rounding
+    /// of `c`, `h` and of the contact test's `p_i − p_j`, a few ulps of those), and the grid
+    /// misses no body within reach ([`BodyGrid::for_each_near`]): a body of another formation
+    /// that could be in contact is found, and the formation is not alone.
+    fn alone_in_its_neighbourhood(&self, k: usize) -> bool {
+        let Some(own) = self.bodies.get(self.robots_of[k].clone()) else { return false };
+        let inf = f64::INFINITY;
+        let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
+        for &(p, _) in own {
+            (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(p.x), lo.y.min(p.y), hi.x.max(p.x), hi.y.max(p.y));
+        }
+        // NaN centres are skipped by min and max: then search from every robot.
+        if !(lo.is_finite() && hi.is_finite()) || own.iter().any(|(p, _)| !p.is_finite()) {
+            return false;
+        }
+        let centre = (lo + hi) * 0.5;
+        let half_diagonal = ((hi - lo) * 0.5).norm();
+        let size = lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs());
+        let reach = (half_diagonal + 2.0 * self.max_radius) * (1.0 + 1e-9) + 1e-9 * size;
+        let mut alone = true;
+        let formation_of = &self.formation_of;
+        self.grid.for_each_near(&self.bodies, centre, reach, |j| {
+            alone &= formation_of[j] as usize == k;
+        });
+        alone
     }
 }
 

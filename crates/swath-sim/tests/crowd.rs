@@ -182,6 +182,61 @@ fn contacts_across_formations_are_counted_as_they_begin() {
     assert!((t - 5.59).abs() < 0.015, "{t}");
 }
 
+/// Pairs of formations crossing as in [`crossing`], 40 apart in y, with the second leader's
+/// offset across its path from a clear overlap (0.6) through grazing (0.999, 1.001: the bodies'
+/// reach is 1) to a clear miss (1.5), and one pair of pairs that cross each other too: the
+/// contacts across formations counted each period are those of a test of every pair of robots
+/// of different formations in the snapshot (`|p − q| < r_p + r_q`, onsets only).
+#[test]
+fn contacts_across_formations_are_those_of_every_pair() {
+    let pair = |y0: f64, y_b: f64, k: usize| {
+        let (x, y, phi) = if k == 0 { (0.0, y0, 0.0) } else { (12.0, y0 + y_b, core::f64::consts::PI) };
+        from_text(&format!(
+            r#"
+name = "crossing-{k}"
+duration = 8.0
+dt = 0.01
+seed = 3
+[leader]
+mode = "scripted"
+start = [{x:?}, {y:?}, {phi:?}]
+commands = [[0.0, 1.0, 0.0]]
+[formation]
+followers = 2
+spacing = 2.0
+side = "right"
+"#
+        ))
+    };
+    let offsets = [(0.0, 0.6), (40.0, 0.999), (80.0, 1.001), (120.0, 1.5), (160.0, 0.6), (161.0, 0.6)];
+    let formations: Vec<Scenario> =
+        offsets.iter().flat_map(|&(y0, y_b)| [pair(y0, y_b, 0), pair(y0, y_b, 1)]).collect();
+    let formation_of: Vec<usize> = (0..formations.len()).flat_map(|k| [k; 3]).collect();
+    let mut crowd = Crowd::new(formations).unwrap();
+    let mut log = Log::default();
+    let mut before: Vec<(usize, usize)> = Vec::new();
+    let mut onsets = 0;
+    while !crowd.is_done() {
+        crowd.step(&mut log).unwrap();
+        let bodies = crowd.bodies();
+        let mut now = Vec::new();
+        for (i, &(p, r)) in bodies.iter().enumerate() {
+            for (j, &(q, s)) in bodies.iter().enumerate().skip(i + 1) {
+                if formation_of[i] != formation_of[j] && (p - q).norm() < r + s {
+                    now.push((i, j));
+                }
+            }
+        }
+        onsets += now.iter().filter(|c| !before.contains(c)).count() as u64;
+        before = now;
+        assert_eq!(crowd.metrics().cross_formation_collisions, onsets, "t = {}", crowd.time());
+    }
+    // The clear overlaps (two pairs, and the pairs crossing each other) and the graze at 0.999.
+    assert!(onsets >= 3, "{onsets}");
+    let events = log.events.iter().filter(|e| e.2.starts_with("robot_collision")).count() as u64;
+    assert_eq!(events, onsets);
+}
+
 /// A scripted pair on W2's wall (seed 0, as W2's formations) that drives down through
 /// formation 0 of W2 (leader at (205, 0) heading +y, followers abreast at x = 207 … 223): its
 /// leader from (x, 8) heading −y at speed 1 (x = 214: between A's robots at x = 213 and 215),
