@@ -185,23 +185,28 @@ impl RayWorld<'_> {
         }
         let dir = Vec2::from_angle(angle);
         let mut best = prepared.wall.as_ref().and_then(|w| w.cast_ray_toward(origin, dir, max_range));
-        let mut nearest = |hit: Option<f64>| {
-            if let Some(t) = hit.filter(|t| *t <= max_range) {
-                best = Some(best.map_or(t, |b: f64| b.min(t)));
-            }
+        // The nearest of the hits so far and `hit`, within the range.
+        let nearer = |best: Option<f64>, hit: Option<f64>| match hit.filter(|t| *t <= max_range) {
+            Some(t) => Some(best.map_or(t, |b: f64| b.min(t))),
+            None => best,
         };
         if detect_robots {
             match prepared.discs {
                 // Made from `origin` (see `Prepared::discs`).
                 Some(discs) => {
-                    for d in discs.iter().filter(|d| !d.surely_missed_along(dir)) {
-                        nearest(d.cast(dir));
+                    let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
+                    for d in discs {
+                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test.
+                        if d.w_sq <= farther && !d.surely_missed_along(dir) {
+                            best = nearer(best, d.cast(dir));
+                            farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
+                        }
                     }
                 }
                 None => {
                     for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
                         if Some(i) != self.skip {
-                            nearest(ray_disc(origin, dir, centre, radius));
+                            best = nearer(best, ray_disc(origin, dir, centre, radius));
                         }
                     }
                 }
@@ -209,6 +214,25 @@ impl RayWorld<'_> {
         }
         best
     }
+}
+
+/// A bound on `|w|²` (`w` = ray origin − a disc's centre, length unit squared) beyond which
+/// [`DiscFromOrigin::cast`] of a disc of radius at most `max_radius` (length unit) is `None` or
+/// a distance above `best` (length unit, ≥ 0), so that it cannot change a nearest hit `best`.
+///
+/// Why. Write `ε = 2⁻⁵³`. When the computed `|w|²` exceeds the computed `(b + R)²(1 + 10⁻⁹)`
+/// (`b = best`, `R = max_radius ≥ r`), `|w| ≥ (b + r)(1 + 4·10⁻¹⁰)` (each side is within a few
+/// `ε` of its exact value), so the computed `n = |w|` (a `hypot`, within an ulp) exceeds `r`, and
+/// `c = (n − r)(n + r) > 0`. The hit is `t = c/(−w·d + √(r² − |h|²))` with `|d| ≤ 1 + 2ε`, so its
+/// denominator is at most `(|w| + r)(1 + 6ε)` and its numerator at least
+/// `(n − r)(n + r)(1 − 3ε)`: `t ≥ (n − r)(1 − 11ε) ≥ b + 4·10⁻¹⁰(b + r) − 11ε(b + r) > b`.
+/// (Every `ε` here is dwarfed by the 10⁻⁹.) Then `b.min(t)` is `b`, bit for bit. A disc whose
+/// `|w|²` is NaN may be skipped too: its hit is NaN, never within range. A NaN bound (a NaN
+/// radius) is no bound: ∞.
+fn hit_beyond(best: f64, max_radius: f64) -> f64 {
+    let reach = best + max_radius;
+    let bound = reach * reach * (1.0 + 1e-9);
+    if bound.is_nan() { f64::INFINITY } else { bound }
 }
 
 /// A [`RayWorld`] made ready for rays from one point: its wall as [`Wall::near`] that point sees
@@ -223,12 +247,14 @@ struct Prepared<'a> {
     /// ring's centre): they stand for the bodies, since [`ray_disc`] is their
     /// [`DiscFromOrigin::cast`].
     discs: Option<&'a [DiscFromOrigin]>,
+    /// The largest radius of `discs`, length unit (0 without).
+    max_disc_radius: f64,
 }
 
 impl<'a> Prepared<'a> {
     /// Nothing prepared: the whole wall, and the bodies tested as they are.
     fn whole(world: &RayWorld<'a>) -> Prepared<'a> {
-        Prepared { wall: world.wall.map(NearWall::from), discs: None }
+        Prepared { wall: world.wall.map(NearWall::from), discs: None, max_disc_radius: 0.0 }
     }
 }
 
@@ -425,6 +451,8 @@ pub fn ray_disc(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f6
 struct DiscFromOrigin {
     /// `origin − centre`, length unit.
     w: Vec2,
+    /// `|w|²`, length unit squared.
+    w_sq: f64,
     /// The disc's radius, length unit, and its square.
     radius: f64,
     radius_sq: f64,
@@ -436,8 +464,8 @@ impl DiscFromOrigin {
     /// The disc of `radius` about `centre` seen from `origin` (world frame, length unit).
     fn new(origin: Vec2, centre: Vec2, radius: f64) -> DiscFromOrigin {
         let w = origin - centre;
-        let radius_sq = radius * radius;
-        DiscFromOrigin { w, radius, radius_sq, clearly_outside: w.dot(w) > radius_sq * (1.0 + 1e-12) }
+        let (w_sq, radius_sq) = (w.dot(w), radius * radius);
+        DiscFromOrigin { w, w_sq, radius, radius_sq, clearly_outside: w_sq > radius_sq * (1.0 + 1e-12) }
     }
 
     /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
@@ -701,9 +729,11 @@ impl RangeRing {
                 let seen = world.bodies.iter().enumerate().filter(|&(i, _)| Some(i) != world.skip);
                 self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
             }
+            let max_disc_radius = self.discs.iter().fold(0.0, |m: f64, d| m.max(d.radius));
             Prepared {
                 wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
                 discs: Some(&self.discs),
+                max_disc_radius,
             }
         } else {
             Prepared::whole(world)
@@ -934,6 +964,7 @@ mod tests {
             mounts in proptest::collection::vec(-PI..PI, 1..12),
             range in 0.5..12.0f64,
             with_wall in any::<bool>(),
+            file in proptest::collection::vec((1.0..6.0f64, 0.05..2.5f64), 0..6),
         ) {
             let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
             // The ring's own body, usually skipped (otherwise every ray starts inside it).
@@ -946,6 +977,9 @@ mod tests {
             bodies.push((Vec2::new(1.0, 0.0), rim));
             let axis = phi + mounts[0];
             bodies.push((Vec2::from_angle(axis) * 3.0 + Vec2::from_angle(axis + FRAC_PI_2), 1.0));
+            // A file of bodies along the second mount's ray, some farther yet hit nearer (larger).
+            let along = Vec2::from_angle(phi + mounts[mounts.len() / 2]);
+            bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
             let wall = Wall::new(&WallShape::Polyline {
                 points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
                 closed: true,
