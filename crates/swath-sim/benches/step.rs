@@ -11,6 +11,9 @@
 //!   from W2's crowd after 1 s: a scan of every body (`brute_force`) against a [`BodyGrid`]
 //!   rebuilt and queried with cells of half, one and two ring reaches (the crowd uses one).
 //! - `follower_law`: the follower law of paper eq. (9) alone.
+//! - `w2_wall_rays/*`: the 8 rays of each of W2's 1 000 rings (range 12, from W2's crowd after
+//!   1 s) against its wall: a BVH cast per ray (`cast_ray`), and the ring's patch
+//!   (`near`: the segment grid's query, then each ray among those segments), same bits.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -129,6 +132,46 @@ criterion_group! {
     name = step;
     // Short: these are guides for the optimisation work, not publication figures.
     config = Criterion::default().warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
-    targets = benches
+    targets = benches, w2_wall_rays
 }
 criterion_main!(step);
+
+/// The 8 rays (range 12) of every robot of W2's crowd after 1 s against W2's wall, cast one by
+/// one through the BVH and through the ring's patch of nearby segments (`Wall::near`).
+fn w2_wall_rays(c: &mut Criterion) {
+    use swath_sim::wall::NearScratch;
+    let crowd = started_crowd(w2_crowd(100, 1_000).expect("W2 crowd builds"), 100);
+    let wall = crowd.wall().expect("W2 has a wall").clone();
+    let poses: Vec<_> = (0..crowd.formation_count())
+        .flat_map(|k| crowd.formation_robots(k).unwrap_or(&[]).to_vec())
+        .map(|r| r.pose)
+        .collect();
+    let angles: Vec<f64> = (0..8).map(|j| f64::from(j - 3) * core::f64::consts::FRAC_PI_4).collect();
+    let mut group = c.benchmark_group("w2_wall_rays");
+    group.bench_function("cast_ray", |b| {
+        b.iter(|| {
+            let mut hits = 0usize;
+            for p in &poses {
+                for a in &angles {
+                    hits += usize::from(wall.cast_ray(p.position(), p.phi + a, 12.0).is_some());
+                }
+            }
+            black_box(hits)
+        })
+    });
+    let mut scratch = NearScratch::default();
+    group.bench_function("near", |b| {
+        b.iter(|| {
+            let mut hits = 0usize;
+            for p in &poses {
+                let near = wall.near(p.position(), 12.0, &mut scratch);
+                for a in &angles {
+                    let dir = Vec2::from_angle(p.phi + a);
+                    hits += usize::from(near.cast_ray_toward(p.position(), dir, 12.0).is_some());
+                }
+            }
+            black_box(hits)
+        })
+    });
+    group.finish();
+}
