@@ -724,15 +724,17 @@ impl RangeRing {
         let prepared = if self.centred {
             let centre = pose.position();
             let range = self.sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
-            self.discs.clear();
+            let (mut discs, mut max_disc_radius) = (None, 0.0);
             if self.detects_robots() {
                 let seen = world.bodies.iter().enumerate().filter(|&(i, _)| Some(i) != world.skip);
+                self.discs.clear();
                 self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
+                max_disc_radius = self.discs.iter().fold(0.0, |m: f64, d| m.max(d.radius));
+                discs = Some(&self.discs[..]);
             }
-            let max_disc_radius = self.discs.iter().fold(0.0, |m: f64, d| m.max(d.radius));
             Prepared {
                 wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
-                discs: Some(&self.discs),
+                discs,
                 max_disc_radius,
             }
         } else {
