@@ -146,7 +146,7 @@ fn benches(c: &mut Criterion) {
         Wall::new(&WallShape::Ellipse { center: Vec2::new(0.0, 15.0), semi_axes: Vec2::new(20.0, 10.0) })
             .expect("paper ellipse");
     // 10 007 points 4.5 to 5.5 outside the ellipse (along its normal at parameter t), all the
-    // way round: enough distinct points that the branch predictor cannot learn the bisection's
+    // way round: enough distinct points that the branch predictor cannot learn the root finder's
     // turns, which W1 never repeats.
     let path: Vec<Vec2> = (0..10_007)
         .map(|k| (std::f64::consts::TAU * k as f64 / 10_007.0, 4.5 + (k * 7_919 % 10_007) as f64 / 10_007.0))

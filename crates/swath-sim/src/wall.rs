@@ -7,7 +7,7 @@
 //!
 //! - **Circle**: ray casts and closest points in closed form; [`Wall::tolerance`] 0.
 //! - **Ellipse**: ray casts in closed form (affine map to the unit circle), closest points by
-//!   Eberly's bisection, exact to rounding; tolerance 0.
+//!   Eberly's method (its root by bracketed Newton), exact to rounding; tolerance 0.
 //! - **Polyline**: a parry [`Polyline`] whose BVH makes both queries `O(log n)`; tolerance 0.
 //! - **Sine**: a parry polyline sampled so that chords stay within [`SINE_TOLERANCE`] of the
 //!   curve (ray casts use it as is; closest points are refined on the true curve); the
@@ -582,7 +582,7 @@ impl Wall {
     /// Closest point on the wall to `p` (world frame, length units).
     ///
     /// Circles: closed form (the centre itself maps to the point at angle 0). Ellipses: Eberly's
-    /// robust bisection, exact to rounding. Polylines: exact. Sines: the sampled polyline's
+    /// method, its root by Newton's method kept in a bracket, exact to rounding. Polylines: exact. Sines: the sampled polyline's
     /// closest point, refined by safeguarded Newton iterations on the true curve to about
     /// 1e-14 in x; its distance exceeds the true minimum by at most 2 × [`Wall::tolerance`]
     /// (and is exact to rounding except where `p` is near a centre of curvature).
@@ -593,7 +593,7 @@ impl Wall {
             return Vec2::new(f64::NAN, f64::NAN);
         }
         match &self.geometry {
-            Geometry::Conic(c) => c.closest_point(p).0,
+            Geometry::Conic(c) => c.closest(p),
             Geometry::Sine(s) => s.closest_point(p),
             Geometry::Chain(c) => c.closest_point(p),
             Geometry::Composite(_) => self.nearest_part(p).closest_point(p),

@@ -79,12 +79,31 @@ impl Conic {
     }
 
     /// Closest point on the curve and its parameter `t` (radians, in (−π, π]).
+    pub(super) fn closest_point(&self, p: Vec2) -> (Vec2, f64) {
+        let (q, toward) = self.nearest(p);
+        let t = match toward {
+            // The centre of a circle is equidistant from every point: take t = 0.
+            None => 0.0,
+            Some(v) if self.is_circle() => wrap_angle(v.angle()),
+            // atan2 gives −π for (−x, −0); the project wraps to (−π, π].
+            Some(v) => wrap_angle(v.y.atan2(v.x)),
+        };
+        (q, t)
+    }
+
+    /// Closest point on the curve, without its parameter (`Wall::distance` needs no angle).
+    pub(super) fn closest(&self, p: Vec2) -> Vec2 {
+        self.nearest(p).0
+    }
+
+    /// Closest point on the curve, and a vector whose angle is its parameter `t` (`None` for
+    /// the centre of a circle).
     ///
     /// A point farther than [`FAR`] from the centre is first pulled in to `FAR` along the line
     /// from the centre, so that the scaled quantities of Eberly's method cannot overflow; the
     /// closest point then moves by an angle of order `size/FAR` (at least 1e-6 rad for
     /// validated walls), which no scenario reaches.
-    pub(super) fn closest_point(&self, p: Vec2) -> (Vec2, f64) {
+    fn nearest(&self, p: Vec2) -> (Vec2, Option<Vec2>) {
         let mut rel = p - self.center;
         if beyond_far(rel) {
             let dist = rel.norm();
@@ -94,10 +113,11 @@ impl Conic {
         if self.is_circle() {
             let r = self.semi.x;
             let n = rel.norm();
-            // The centre is equidistant from every point: take t = 0.
-            let t = if n > 0.0 { wrap_angle(rel.angle()) } else { 0.0 };
-            let q = if n > 0.0 { self.center + rel * (r / n) } else { self.point_at(0.0) };
-            return (q, t);
+            return if n > 0.0 {
+                (self.center + rel * (r / n), Some(rel))
+            } else {
+                (self.point_at(0.0), None)
+            };
         }
         // Eberly's algorithm wants the larger semi-axis first and a point in the first quadrant;
         // symmetry restores the signs.
@@ -110,9 +130,7 @@ impl Conic {
         let (x0, x1) = closest_first_quadrant(e0, e1, y0.abs(), y1.abs());
         let (x0, x1) = (x0.copysign(y0), x1.copysign(y1));
         let local = if swap { Vec2::new(x1, x0) } else { Vec2::new(x0, x1) };
-        // atan2 gives −π for (−x, −0); the project wraps to (−π, π].
-        let t = wrap_angle((local.y / self.semi.y).atan2(local.x / self.semi.x));
-        (self.center + local, t)
+        (self.center + local, Some(Vec2::new(local.x / self.semi.x, local.y / self.semi.y)))
     }
 }
 
