@@ -436,7 +436,7 @@ impl BodyGrid {
 /// (`b ≥ 0`), or whose line passes outside it (`r² − |h|² < 0`), misses — exactly the cases the
 /// closed form below returns `None` for, so the results are the same bit for bit.
 ///
-/// It is [`DiscFromOrigin::new`]`(origin, centre, radius)` then [`DiscFromOrigin::cast`]`(dir)`:
+/// It is `DiscFromOrigin::new(origin, centre, radius)` then `DiscFromOrigin::cast(dir)`:
 /// the work that does not depend on the direction comes first, so that the rays of a ring,
 /// which share their origin, do it once per disc.
 pub fn ray_disc(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f64> {
@@ -718,7 +718,7 @@ impl RangeRing {
     ///
     /// When every sensor sits at the centre, all rays start there: the wall's segments within
     /// the longest range are found once for all of them ([`Wall::near`]), and so is the part of
-    /// every body's test that does not depend on the direction ([`DiscFromOrigin`]); the same
+    /// every body's test that does not depend on the direction (`DiscFromOrigin`); the same
     /// bits as a cast per ray.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
         let prepared = if self.centred {
