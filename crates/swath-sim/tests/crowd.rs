@@ -144,11 +144,16 @@ spacing = 2.0
 /// Formation `k` of two crossing at speed 1: `A` from (0, 0) heading +x, `B` from (12, y_b)
 /// heading −x; two followers each on their right at spacing 2; ideal range-and-bearing sensing.
 fn crossing(k: usize, y_b: f64) -> Scenario {
-    let (x, y, phi) = if k == 0 { (0.0, 0.0, 0.0) } else { (12.0, y_b, core::f64::consts::PI) };
+    crossing_at(k, 0.0, y_b, 12.0)
+}
+
+/// [`crossing`] with A's leader starting at `(0, y0)` (B's at `(12, y0 + y_b)`), for `duration` s.
+fn crossing_at(k: usize, y0: f64, y_b: f64, duration: f64) -> Scenario {
+    let (x, y, phi) = if k == 0 { (0.0, y0, 0.0) } else { (12.0, y0 + y_b, core::f64::consts::PI) };
     from_text(&format!(
         r#"
 name = "crossing-{k}"
-duration = 12.0
+duration = {duration:?}
 dt = 0.01
 seed = 3
 [leader]
@@ -189,28 +194,11 @@ fn contacts_across_formations_are_counted_as_they_begin() {
 /// of different formations in the snapshot (`|p − q| < r_p + r_q`, onsets only).
 #[test]
 fn contacts_across_formations_are_those_of_every_pair() {
-    let pair = |y0: f64, y_b: f64, k: usize| {
-        let (x, y, phi) = if k == 0 { (0.0, y0, 0.0) } else { (12.0, y0 + y_b, core::f64::consts::PI) };
-        from_text(&format!(
-            r#"
-name = "crossing-{k}"
-duration = 8.0
-dt = 0.01
-seed = 3
-[leader]
-mode = "scripted"
-start = [{x:?}, {y:?}, {phi:?}]
-commands = [[0.0, 1.0, 0.0]]
-[formation]
-followers = 2
-spacing = 2.0
-side = "right"
-"#
-        ))
-    };
     let offsets = [(0.0, 0.6), (40.0, 0.999), (80.0, 1.001), (120.0, 1.5), (160.0, 0.6), (161.0, 0.6)];
-    let formations: Vec<Scenario> =
-        offsets.iter().flat_map(|&(y0, y_b)| [pair(y0, y_b, 0), pair(y0, y_b, 1)]).collect();
+    let formations: Vec<Scenario> = offsets
+        .iter()
+        .flat_map(|&(y0, y_b)| [crossing_at(0, y0, y_b, 8.0), crossing_at(1, y0, y_b, 8.0)])
+        .collect();
     let formation_of: Vec<usize> = (0..formations.len()).flat_map(|k| [k; 3]).collect();
     let mut crowd = Crowd::new(formations).unwrap();
     let mut log = Log::default();
