@@ -26,6 +26,7 @@ pub enum Side {
 
 impl Side {
     /// The sign σ: +1 for right, −1 for left.
+    #[inline]
     pub fn sign(self) -> f64 {
         match self {
             Side::Right => 1.0,
@@ -100,6 +101,7 @@ impl Command {
     }
 
     /// True when both parts are finite.
+    #[inline]
     pub fn is_finite(self) -> bool {
         self.v.is_finite() && self.omega.is_finite()
     }
@@ -121,6 +123,7 @@ impl FormationErrors {
     ///
     /// `Δβ` is wrapped: a raw `σπ/2 − β` jumps by 2π when the predecessor is seen near ±π, and
     /// the law would then drive the wrong way round.
+    #[inline]
     pub fn new(spacing: f64, side: Side, measurement: RelativeMeasurement, alpha: f64) -> Self {
         FormationErrors {
             d_err: measurement.range - spacing,
@@ -154,11 +157,13 @@ pub struct FollowerLaw {
 
 impl FollowerLaw {
     /// The formation errors this law acts on.
+    #[inline]
     pub fn errors(&self, measurement: RelativeMeasurement, message: PredecessorMessage) -> FormationErrors {
         FormationErrors::new(self.spacing, self.side, measurement, message.alpha)
     }
 
     /// The command of eq. (9) from the follower's measurement and its predecessor's message.
+    #[inline]
     pub fn command(&self, measurement: RelativeMeasurement, message: PredecessorMessage) -> Command {
         let e = self.errors(measurement, message);
         let sigma = self.side.sign();

@@ -25,26 +25,31 @@ impl Vec2 {
     }
 
     /// The unit vector at `angle` radians from +x.
+    #[inline]
     pub fn from_angle(angle: f64) -> Self {
         Rotation::new(angle).unit()
     }
 
     /// Euclidean length.
+    #[inline]
     pub fn norm(self) -> f64 {
         libm::hypot(self.x, self.y)
     }
 
     /// Dot product.
+    #[inline]
     pub fn dot(self, other: Vec2) -> f64 {
         self.x * other.x + self.y * other.y
     }
 
     /// z component of the cross product `self × other`.
+    #[inline]
     pub fn cross(self, other: Vec2) -> f64 {
         self.x * other.y - self.y * other.x
     }
 
     /// Angle of the vector from +x, in (−π, π].
+    #[inline]
     pub fn angle(self) -> f64 {
         libm::atan2(self.y, self.x)
     }
@@ -58,6 +63,7 @@ impl Vec2 {
     /// the opposite's angle is the other case of the same `z`. The special cases of `atan2`
     /// (a zero, infinite or NaN component, `|x| = 1`, a ratio beyond `2^±64`) take the two
     /// calls; a test checks every case against `atan2` bit for bit.
+    #[inline]
     pub fn angle_and_opposite(self) -> (f64, f64) {
         // π − fl(π), as libm's atan2 writes it (1.2246467991473532e-16).
         const PI_LO: f64 = f64::from_bits(0x3ca1_a626_3314_5c07);
@@ -86,11 +92,13 @@ impl Vec2 {
     }
 
     /// The vector rotated by `angle` radians counter-clockwise.
+    #[inline]
     pub fn rotated(self, angle: f64) -> Self {
         Rotation::new(angle).apply(self)
     }
 
     /// True when both components are finite.
+    #[inline]
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite()
     }
@@ -107,6 +115,7 @@ pub struct Rotation {
 
 impl Rotation {
     /// The rotation by `angle` radians counter-clockwise.
+    #[inline]
     pub fn new(angle: f64) -> Self {
         // One argument reduction for both; the same bits as `sin` and `cos` apart.
         let (sin, cos) = libm::sincos(angle);
@@ -114,11 +123,13 @@ impl Rotation {
     }
 
     /// `v` rotated.
+    #[inline]
     pub fn apply(self, v: Vec2) -> Vec2 {
         Vec2::new(self.cos * v.x - self.sin * v.y, self.sin * v.x + self.cos * v.y)
     }
 
     /// The unit vector at the angle, `(cos, sin)`.
+    #[inline]
     pub fn unit(self) -> Vec2 {
         Vec2::new(self.cos, self.sin)
     }
@@ -126,6 +137,7 @@ impl Rotation {
 
 impl Add for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn add(self, o: Vec2) -> Vec2 {
         Vec2::new(self.x + o.x, self.y + o.y)
     }
@@ -133,6 +145,7 @@ impl Add for Vec2 {
 
 impl Sub for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn sub(self, o: Vec2) -> Vec2 {
         Vec2::new(self.x - o.x, self.y - o.y)
     }
@@ -140,6 +153,7 @@ impl Sub for Vec2 {
 
 impl Neg for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn neg(self) -> Vec2 {
         Vec2::new(-self.x, -self.y)
     }
@@ -147,6 +161,7 @@ impl Neg for Vec2 {
 
 impl Mul<f64> for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn mul(self, k: f64) -> Vec2 {
         Vec2::new(self.x * k, self.y * k)
     }
@@ -170,16 +185,19 @@ impl Pose {
     }
 
     /// The position part.
+    #[inline]
     pub fn position(self) -> Vec2 {
         Vec2::new(self.x, self.y)
     }
 
     /// Unit vector along the heading.
+    #[inline]
     pub fn heading(self) -> Vec2 {
         Vec2::from_angle(self.phi)
     }
 
     /// A point given in this pose's body frame (x forward, y left), expressed in the pose's frame.
+    #[inline]
     pub fn transform_point(self, body: Vec2) -> Vec2 {
         self.position() + body.rotated(self.phi)
     }
@@ -189,6 +207,7 @@ impl Pose {
     /// This is the paper's frame change of section 3.2 with the order corrected
     /// (DESIGN.md §4): translate first, then rotate, `p' = R(ψ)·(p − p_R1)` with
     /// `R(ψ) = [[cos ψ, sin ψ], [−sin ψ, cos ψ]]`.
+    #[inline]
     pub fn inverse_transform_point(self, p: Vec2) -> Vec2 {
         (p - self.position()).rotated(-self.phi)
     }
@@ -206,6 +225,7 @@ impl Pose {
     }
 
     /// True when every component is finite.
+    #[inline]
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.phi.is_finite()
     }
@@ -220,7 +240,8 @@ impl Pose {
 /// two wrapped angles), so those are handled by one comparison and at most one exact
 /// subtraction: for `π < |angle| ≤ 3π`, `angle ∓ 2π` is exact (Sterbenz: the operands are
 /// within a factor 2 of each other) and is what `remainder` returns there, so the result is the
-/// same bit for bit as the general path below.
+/// same bit for bit as the general path ([`wrap_far_angle`]).
+#[inline]
 pub fn wrap_angle(angle: f64) -> f64 {
     if angle > -PI && angle <= PI {
         return angle;
@@ -233,6 +254,14 @@ pub fn wrap_angle(angle: f64) -> f64 {
         let a = angle + TAU;
         return if a == 0.0 { -0.0 } else { a };
     }
+    wrap_far_angle(angle)
+}
+
+/// [`wrap_angle`] of an angle more than one turn outside (−π, π], or not finite: the general
+/// path, out of line so that the inlined fast paths stay small.
+#[cold]
+#[inline(never)]
+fn wrap_far_angle(angle: f64) -> f64 {
     if !angle.is_finite() {
         return angle;
     }
@@ -248,6 +277,7 @@ pub fn wrap_angle(angle: f64) -> f64 {
 /// `x += v/ω (sin(φ+ωdt) − sin φ)`, `y −= v/ω (cos(φ+ωdt) − cos φ)`, written without the
 /// cancellation near ω = 0: with `h = ωdt/2`, the chord has length `v·dt·sinc(h)` and points along
 /// `φ + h`, which is the same arc and tends to the straight line continuously.
+#[inline]
 pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
     let h = 0.5 * omega * dt;
     let sinc = if libm::fabs(h) < 1e-4 {
