@@ -74,13 +74,24 @@ impl Link {
     /// Puts this period's message on the link; it is lost with probability `loss`, drawn from
     /// `rng` (the sender's [`crate::rng::Device::LinkToFollower`] stream; one draw per
     /// message, none when `loss` is 0 or 1).
+    #[inline]
     pub fn send(&mut self, message: PredecessorMessage, rng: &mut Rng) {
-        if !rng.chance(self.params.loss) {
-            self.in_flight.push_back((self.period, message));
+        if rng.chance(self.params.loss) {
+            return;
         }
+        if self.params.latency == 0 {
+            // What `receive` would do with it: with no latency, every message it finds has
+            // arrived, so it drains the queue, holding the newest one and its period (the queue
+            // is empty between periods: nothing sent with latency 0 outlives a `receive`).
+            self.held = Some(message);
+            self.held_sent = Some(self.period);
+            return;
+        }
+        self.in_flight.push_back((self.period, message));
     }
 
     /// What the follower has this period (see [`Link`]), and the start of the next period.
+    #[inline]
     pub fn receive(&mut self) -> Option<PredecessorMessage> {
         let latency = u64::from(self.params.latency);
         while let Some(&(sent, message)) = self.in_flight.front() {
@@ -97,7 +108,53 @@ impl Link {
 
     /// How many periods old the held message is, as of the last [`Link::receive`]: 0 for a
     /// message sent in that period. `None` before the first message arrived.
+    #[inline]
     pub fn age(&self) -> Option<u64> {
         self.held_sent.map(|sent| self.period - 1 - sent)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Device, stream};
+
+    /// The link as it was before latency 0 skipped the queue: every message through it.
+    fn queued(
+        link: &mut Link,
+        message: Option<PredecessorMessage>,
+        rng: &mut Rng,
+    ) -> Option<PredecessorMessage> {
+        if let Some(m) = message
+            && !rng.chance(link.params.loss)
+        {
+            link.in_flight.push_back((link.period, m));
+        }
+        link.receive()
+    }
+
+    /// Without latency, holding the message at once is the queue's behaviour: the same message,
+    /// age and random draws, period after period, with messages skipped and lost.
+    #[test]
+    fn latency_zero_without_the_queue_is_the_queue() {
+        for loss in [0.0, 0.3, 1.0] {
+            let params = LinkParams { latency: 0, loss };
+            let (mut fast, mut slow) = (Link::new(params), Link::new(params));
+            let (mut fast_rng, mut slow_rng) =
+                (stream(5, 2, Device::LinkToFollower), stream(5, 2, Device::LinkToFollower));
+            for n in 0..200u32 {
+                let message =
+                    (n % 7 != 3).then(|| PredecessorMessage { v: f64::from(n), omega: 0.5, alpha: -1.0 });
+                if let Some(m) = message {
+                    fast.send(m, &mut fast_rng);
+                }
+                let got = fast.receive();
+                let want = queued(&mut slow, message, &mut slow_rng);
+                assert_eq!(got, want, "loss {loss}, period {n}");
+                assert_eq!(fast.age(), slow.age());
+                assert!(fast.in_flight.is_empty());
+            }
+            assert_eq!(fast_rng.uniform().to_bits(), slow_rng.uniform().to_bits());
+        }
     }
 }
