@@ -188,6 +188,11 @@ impl MetricsAccumulator {
         self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
     }
 
+    /// The smallest robot-to-robot distance added so far.
+    pub fn min_robot_distance(&self) -> Option<f64> {
+        self.min_robot_distance
+    }
+
     /// The smallest robot-to-wall distance added so far.
     pub fn min_wall_distance(&self) -> Option<f64> {
         self.min_wall_distance

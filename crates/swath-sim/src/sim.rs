@@ -230,6 +230,10 @@ pub(crate) struct Formation {
     robot_contacts: Vec<(usize, usize)>,
     /// Robots sorted along the wider axis for the pairwise sweeps, kept from period to period.
     sweep: Vec<SweepEntry>,
+    /// Whether `sweep` holds the robots' present positions, sorted: set by the contacts'
+    /// sweep at the end of a period, cleared when the robots move (poses change nowhere else),
+    /// so that the ground truth of the next period sweeps without sorting or checking.
+    sweep_current: bool,
     /// Scratch for the contacts found this period.
     sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
@@ -416,6 +420,7 @@ impl Formation {
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
             sweep: Vec::with_capacity(f.followers + 1),
+            sweep_current: false,
             sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
@@ -604,7 +609,9 @@ impl Formation {
             }
             // A held message older than STALE_MESSAGE describes a predecessor that may have
             // stopped long ago: following it would run away, so it counts as no message.
-            let fresh = |age: Option<u64>| age.is_some_and(|a| a as f64 * dt <= STALE_MESSAGE);
+            // (Age 0, a message of this period, is fresh for any dt: 0 · dt = 0; without the
+            // conversion.)
+            let fresh = |age: Option<u64>| age.is_some_and(|a| a == 0 || a as f64 * dt <= STALE_MESSAGE);
             let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
             let target = RelativeTarget {
                 position: pred.pose.position(),
@@ -701,6 +708,7 @@ impl Formation {
         let dt = self.scenario.dt;
         let t = self.time();
         let offset = self.offset;
+        self.sweep_current = false;
         for i in 0..self.rows.len() {
             let row = self.rows[i];
             if !row.command.is_finite() {
@@ -749,6 +757,7 @@ impl Formation {
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
         let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
+        self.sweep_current = true;
         let now = &mut self.sweep_contacts;
         now.clear();
         for (k, a) in sweep.iter().enumerate() {
@@ -844,8 +853,15 @@ impl Formation {
             };
             self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
-        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep) {
-            self.metrics.add_robot_distance(d);
+        if self.rows.len() >= 2 {
+            let sweep = if self.sweep_current {
+                &self.sweep
+            } else {
+                sort_along_wider_axis(&mut self.sweep, &self.rows)
+            };
+            // Only a distance below the run's minimum so far can change the metrics.
+            let floor = self.metrics.min_robot_distance().unwrap_or(f64::INFINITY);
+            self.metrics.add_robot_distance(min_pairwise_distance(sweep, floor));
         }
     }
 
@@ -1023,9 +1039,18 @@ fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) 
     }
     let (mut lo, mut hi) =
         (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    // Comparisons rather than `f64::min` and `max` (cheaper: one instruction each): the same
+    // bounds but for the sign of a zero, which the differences below do not see (x − (±0)
+    // differ only in a zero's sign, and the comparison ignores it); both skip a NaN.
+    let pick = |keep: bool, new: f64, old: f64| if keep { new } else { old };
     for r in rows {
-        (lo.x, lo.y, hi.x, hi.y) =
-            (lo.x.min(r.pose.x), lo.y.min(r.pose.y), hi.x.max(r.pose.x), hi.y.max(r.pose.y));
+        let (x, y) = (r.pose.x, r.pose.y);
+        (lo.x, lo.y, hi.x, hi.y) = (
+            pick(x < lo.x, x, lo.x),
+            pick(y < lo.y, y, lo.y),
+            pick(x > hi.x, x, hi.x),
+            pick(y > hi.y, y, hi.y),
+        );
     }
     let along_y = hi.y - lo.y > hi.x - lo.x;
     for e in sweep.iter_mut() {
@@ -1058,15 +1083,16 @@ fn sort_kept_order(sweep: &mut [SweepEntry]) {
     }
 }
 
-/// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
-/// than the best so far (exact; O(n log n) for spread-out formations). `sweep` is the sweep's
-/// (see [`sort_along_wider_axis`]).
-fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Option<f64> {
-    if rows.len() < 2 {
-        return None;
-    }
-    let sweep = sort_along_wider_axis(sweep, rows);
-    let mut best = f64::INFINITY;
+/// The smallest distance between two robots' centres, or `floor` when no pair is closer:
+/// `min(floor, min over pairs of hypot)`, exactly. A sweep along the wider axis (`sweep`, from
+/// [`sort_along_wider_axis`]) prunes the pairs farther apart on it than the best so far, which
+/// starts at `floor` (exact: a pair `gap` apart on the axis is at least `gap` apart, and a
+/// faithfully rounded `hypot` is at least its larger component, a float below the true length;
+/// [`clearly_farther`] never rejects a pair closer than the best). With `floor` the run's
+/// minimum so far, the pairs that cannot lower it cost no `hypot`, and the minimum it then
+/// keeps, `min(floor, ·)`, is the one an unbounded sweep would give.
+fn min_pairwise_distance(sweep: &[SweepEntry], floor: f64) -> f64 {
+    let mut best = floor;
     for (k, a) in sweep.iter().enumerate() {
         for b in &sweep[k + 1..] {
             if b.key - a.key >= best {
@@ -1078,7 +1104,7 @@ fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Opti
             }
         }
     }
-    Some(best)
+    best
 }
 
 /// True when `|delta| > distance` for certain, judged on the squared length without a square
@@ -1205,6 +1231,43 @@ mod tests {
                     want.sort_unstable();
                     prop_assert_eq!(got, want);
                 }
+            }
+        }
+    }
+
+    proptest! {
+        /// The sweep from a floor is `min(floor, every pair's hypot)` bit for bit: floors at,
+        /// just above and just below the true minimum, far below and above it, with robots on
+        /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread.
+        #[test]
+        fn min_pairwise_distance_is_the_floored_minimum_over_all_pairs(
+            points in proptest::collection::vec((-20i32..20, -6i32..6), 2..30),
+            scale in proptest::sample::select(vec![0.5, 0.37, 1.0]),
+            jitter in proptest::collection::vec((-1e-3..1e-3f64, -1e-3..1e-3f64), 30),
+            jittered in proptest::bool::ANY,
+        ) {
+            let rows: Vec<RobotRow> = points
+                .iter()
+                .zip(&jitter)
+                .map(|(&(x, y), &(dx, dy))| {
+                    let (dx, dy) = if jittered { (dx, dy) } else { (0.0, 0.0) };
+                    let pose = Pose::new(f64::from(x) * scale + dx, f64::from(y) * scale + dy, 0.0);
+                    RobotRow { pose, command: Command::STOP }
+                })
+                .collect();
+            let mut exact = f64::INFINITY;
+            for (i, a) in rows.iter().enumerate() {
+                for b in &rows[i + 1..] {
+                    let delta = b.pose.position() - a.pose.position();
+                    exact = exact.min(delta.x.hypot(delta.y));
+                }
+            }
+            let mut sweep = Vec::new();
+            let sweep = sort_along_wider_axis(&mut sweep, &rows);
+            let up = libm::nextafter(exact, f64::INFINITY);
+            let down = libm::nextafter(exact, f64::NEG_INFINITY);
+            for floor in [f64::INFINITY, exact, up, down, 0.5 * exact, 2.0 * exact + 1.0, 0.0] {
+                prop_assert_eq!(min_pairwise_distance(sweep, floor).to_bits(), floor.min(exact).to_bits(), "floor {}", floor);
             }
         }
     }

@@ -111,11 +111,18 @@ impl RangeBearing {
         self.measure_truth(true_relative(observer, target), rng)
     }
 
+    /// Whether a target at the true `(d, β)` is within range and in the field of view. NaN
+    /// passes, as in the ideal sensor, for the loop's finiteness checks to report it.
+    #[inline]
+    fn sees(&self, truth: RelativeMeasurement) -> bool {
+        let p = &self.params;
+        !(truth.range > p.max_range || truth.bearing.abs() > 0.5 * p.fov)
+    }
+
     /// [`measure`](Self::measure) from the target's true `(d, β)`, already computed.
     pub fn measure_truth(&self, truth: RelativeMeasurement, rng: &mut Rng) -> Option<RelativeMeasurement> {
         let p = &self.params;
-        // NaN passes, as in the ideal sensor, for the loop's finiteness checks to report it.
-        if truth.range > p.max_range || truth.bearing.abs() > 0.5 * p.fov {
+        if !self.sees(truth) {
             return None;
         }
         let range = if p.range_noise == 0.0 {
@@ -171,6 +178,7 @@ impl<T: Copy> SampleHold<T> {
     }
 
     /// Holds `value`, sampled at `t`, as [`sample`](Self::sample) does with a period of 0.
+    #[inline]
     fn store(&mut self, t: f64, value: Option<T>) {
         debug_assert!(self.period == 0.0);
         self.held = value;
@@ -259,11 +267,26 @@ impl RelativeDevice {
     ) -> Option<RelativeMeasurement> {
         if self.every_period_noiseless {
             // What `sample` does here, without its tests: a hold of period 0 takes a fresh value
-            // at every call, and a sensor without noise draws nothing.
-            let m = self.sensor.measure_truth(truth, rng);
+            // at every call, and a sensor without noise draws nothing and reads the truth
+            // wherever it sees the target ([`RangeBearing::measure_truth`] with both noises 0).
+            let m = self.sensor.sees(truth).then_some(truth);
             self.hold.store(t, m);
             return m;
         }
+        self.sample_truth(t, truth, target, ring, rng)
+    }
+
+    /// [`measure_truth`](Self::measure_truth) of a device with noise, a period or a ring: out
+    /// of line, so that the ideal device's path stays small where it is inlined.
+    #[inline(never)]
+    fn sample_truth(
+        &mut self,
+        t: f64,
+        truth: RelativeMeasurement,
+        target: &RelativeTarget,
+        ring: Option<&RangeRing>,
+        rng: &mut Rng,
+    ) -> Option<RelativeMeasurement> {
         self.sample(t, || truth, target, ring, rng)
     }
 
