@@ -13,7 +13,11 @@ struct Stat {
 impl Stat {
     fn add(&mut self, x: f64) {
         let a = x.abs();
-        self.max = self.max.max(a);
+        // A comparison rather than `f64::max` (cheaper): the same maximum, as both skip a NaN
+        // and `a` is never −0.
+        if a > self.max {
+            self.max = a;
+        }
         self.sum_sq += a * a;
         self.n += 1;
     }

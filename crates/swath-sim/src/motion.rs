@@ -26,6 +26,7 @@ pub enum Integration {
 
 impl Integration {
     /// The pose after `dt` seconds of `(v, ω)` from `pose`.
+    #[inline]
     pub fn step(self, pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         match self {
             Integration::Exact => arc_step(pose, v, omega, dt),

@@ -197,10 +197,10 @@ pub(crate) struct Formation {
     leader: LeaderController,
     laws: Vec<FollowerLaw>,
     links: Vec<FollowerLink>,
-    /// Each link's true geometry this period (shared by its two sensors and the ground truth).
-    link_truth: Vec<LinkTruth>,
     /// Every robot's range ring: the leader's always (its wall sensors), the others' in ring mode.
     rings: Vec<Option<RangeRing>>,
+    /// Whether any robot has a ring (else there is nothing to measure: no rays, as in W3).
+    any_ring: bool,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
     /// own (alone), or those of a crowd near the robot whose ring is measured.
     bodies: Vec<(Vec2, f64)>,
@@ -389,20 +389,21 @@ impl Formation {
             })
             .collect();
         let ring_mode = sensing.relative.mode == RelativeMode::Ring;
-        let rings = (1..=f.followers + 1)
+        let rings: Vec<Option<RangeRing>> = (1..=f.followers + 1)
             .map(|i| {
                 let wanted =
                     if i == 1 { matches!(leader, LeaderController::Servo { .. }) } else { ring_mode };
                 wanted.then(|| RangeRing::new(&sensing.range, seed, offset + i))
             })
             .collect();
+        let any_ring = rings.iter().any(Option::is_some);
         Formation {
             offset,
             leader,
             laws: vec![law; f.followers],
             links,
-            link_truth: Vec::with_capacity(f.followers),
             rings,
+            any_ring,
             bodies: Vec::with_capacity(f.followers + 1),
             ray_anchors: vec![None; f.followers + 1],
             ray_margin,
@@ -505,7 +506,9 @@ impl Formation {
             self.faults_announced += 1;
         }
 
-        self.measure_rings(wall, neighbours);
+        if self.any_ring {
+            self.measure_rings(wall, neighbours);
+        }
 
         // Leader.
         let leader_blind = self.faulty(1, FaultKind::Sensor, t);
@@ -575,11 +578,9 @@ impl Formation {
         }
 
         // Followers, in chain order.
-        self.link_truth.clear();
         for k in 0..self.laws.len() {
             let (pred, me) = (self.rows[k], self.rows[k + 1]);
             let truth = LinkTruth::new(pred.pose, me.pose);
-            self.link_truth.push(truth);
             let sigma = self.laws[k].side.sign();
             let (pred_radius, my_radius) = (self.radii[k], self.radii[k + 1]);
             let (link_silent, blind, stopped) = (
@@ -629,13 +630,17 @@ impl Formation {
             };
             self.rows[k + 1].command =
                 if stopped { Command::STOP } else { self.apply_limits(k + 1, command) };
+            self.follower_truth(k, t, &truth);
         }
 
-        for (i, s) in self.saturated.iter_mut().enumerate() {
-            if s.1 && !s.0 {
-                observer.on_event(t, offset + i + 1, "saturation")?;
+        // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
+        if self.drive.is_some() {
+            for (i, s) in self.saturated.iter_mut().enumerate() {
+                if s.1 && !s.0 {
+                    observer.on_event(t, offset + i + 1, "saturation")?;
+                }
+                *s = (s.1, false);
             }
-            *s = (s.1, false);
         }
         self.ground_truth(wall, t);
         Ok(())
@@ -830,7 +835,25 @@ impl Formation {
         }
     }
 
-    /// Ground-truth errors of this period (before the move), into `self.errors` and the metrics.
+    /// Ground-truth errors of follower `k` (0-based) this period, from its link's true geometry,
+    /// into `self.errors` and the metrics (with the link at hand, in the followers' loop; each
+    /// follower's errors go to its own accumulator, so the order among the metrics' updates
+    /// does not matter).
+    fn follower_truth(&mut self, k: usize, t: f64, truth: &LinkTruth) {
+        let law = &self.laws[k];
+        let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
+        self.errors[k + 1] = ErrorRow {
+            d_err: Some(e.d_err),
+            beta_err: Some(e.beta_err),
+            gamma: Some(e.gamma),
+            wall_err: None,
+        };
+        self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
+    }
+
+    /// The rest of the ground truth of this period (before the move): the leader's wall error and
+    /// the distances, into `self.errors` and the metrics (the followers' errors:
+    /// [`Formation::follower_truth`]).
     fn ground_truth(&mut self, wall: Option<&Wall>, t: f64) {
         self.wall_clearances(wall);
         let wall_err = match (&self.leader, self.wall_distances.first()) {
@@ -842,16 +865,6 @@ impl Formation {
         self.errors[0] = ErrorRow { wall_err, ..ErrorRow::default() };
         if let Some(e) = wall_err {
             self.metrics.add_wall_error(t, e);
-        }
-        for (k, (law, truth)) in self.laws.iter().zip(&self.link_truth).enumerate() {
-            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
-            self.errors[k + 1] = ErrorRow {
-                d_err: Some(e.d_err),
-                beta_err: Some(e.beta_err),
-                gamma: Some(e.gamma),
-                wall_err: None,
-            };
-            self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
         if self.rows.len() >= 2 {
             let sweep = if self.sweep_current {

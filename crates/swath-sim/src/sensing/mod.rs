@@ -150,6 +150,7 @@ pub struct LinkTruth {
 
 impl LinkTruth {
     /// The link from `predecessor` to `follower` (world poses).
+    #[inline]
     pub fn new(predecessor: Pose, follower: Pose) -> LinkTruth {
         let delta = predecessor.position() - follower.position();
         let range = delta.norm();
