@@ -69,10 +69,11 @@ impl Vec2 {
         const PI_LO: f64 = f64::from_bits(0x3ca1_a626_3314_5c07);
         let (y, x) = (self.y, self.x);
         let (ix, iy) = ((x.to_bits() >> 32) as u32 & 0x7fff_ffff, (y.to_bits() >> 32) as u32 & 0x7fff_ffff);
-        let ordinary = x.is_finite()
-            && y.is_finite()
-            && x != 0.0
-            && y != 0.0
+        // Normal numbers, by the exponent bits of the high words: finite and nonzero (subnormals
+        // take the two calls as well, which is never wrong, only slower).
+        let normal = |i: u32| i.wrapping_sub(0x0010_0000) < 0x7fe0_0000;
+        let ordinary = normal(ix)
+            && normal(iy)
             && libm::fabs(x) != 1.0
             && ix.wrapping_add(64 << 20) >= iy
             && iy.wrapping_add(64 << 20) >= ix;

@@ -177,14 +177,6 @@ impl<T: Copy> SampleHold<T> {
         self.held
     }
 
-    /// Holds `value`, sampled at `t`, as [`sample`](Self::sample) does with a period of 0.
-    #[inline]
-    fn store(&mut self, t: f64, value: Option<T>) {
-        debug_assert!(self.period == 0.0);
-        self.held = value;
-        self.next = Some(t);
-    }
-
     /// The held value.
     pub fn held(&self) -> Option<T> {
         self.held
@@ -212,7 +204,7 @@ pub struct RelativeDevice {
     sensor: RangeBearing,
     hold: SampleHold<RelativeMeasurement>,
     /// A noiseless range-and-bearing sensor sampled every period (the ideal one): each call
-    /// is the truth through the sensor's limits, and the hold only records it.
+    /// is the truth through the sensor's limits, and the hold is not used.
     every_period_noiseless: bool,
 }
 
@@ -269,9 +261,9 @@ impl RelativeDevice {
             // What `sample` does here, without its tests: a hold of period 0 takes a fresh value
             // at every call, and a sensor without noise draws nothing and reads the truth
             // wherever it sees the target ([`RangeBearing::measure_truth`] with both noises 0).
-            let m = self.sensor.sees(truth).then_some(truth);
-            self.hold.store(t, m);
-            return m;
+            // Such a device never reads its hold (it returns every sample as it takes it, and
+            // its parameters never change), so the sample is not stored there.
+            return self.sensor.sees(truth).then_some(truth);
         }
         self.sample_truth(t, truth, target, ring, rng)
     }
@@ -327,7 +319,7 @@ mod tests {
         assert_eq!(hold.held(), Some(14));
     }
 
-    /// The ideal device's shortcut leaves it as the general path would: same values, same hold.
+    /// The ideal device's shortcut gives what the general path gives, call after call.
     #[test]
     fn noiseless_every_period_device_matches_the_general_path() {
         let mut fast =
@@ -347,7 +339,6 @@ mod tests {
                 general.measure_truth(t, truth, &target, None, &mut rng),
             );
             assert_eq!(format!("{a:?}"), format!("{b:?}"));
-            assert_eq!(format!("{:?}", fast.hold), format!("{:?}", general.hold));
         }
     }
 
