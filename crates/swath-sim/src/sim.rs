@@ -25,7 +25,7 @@ use crate::coverage::Coverage;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::mission::{Mission, Plan};
 use crate::rng::{Device, Rng, stream};
-use crate::scenario::{FaultKind, LeaderMode, Scenario};
+use crate::scenario::{Fault, FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
     BodyGrid, Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
     alpha_from_bearing,
@@ -485,7 +485,7 @@ impl Formation {
 
     /// Whether robot `robot` (1-based) has a fault of `kind` at time `t`.
     fn faulty(&self, robot: usize, kind: FaultKind, t: f64) -> bool {
-        self.scenario.faults.iter().any(|f| f.robot == robot && f.kind == kind && f.t <= t)
+        faulty(&self.scenario.faults, robot, kind, t)
     }
 
     /// The first phase of a control period: faults, sensing (the rings see `wall` and the
@@ -577,28 +577,35 @@ impl Formation {
             observer.on_leader_frame_switch(t, offset + 1, origin)?;
         }
 
-        // Followers, in chain order.
-        for k in 0..self.laws.len() {
-            let (pred, me) = (self.rows[k], self.rows[k + 1]);
+        // Followers, in chain order. The loop borrows the formation's parts apart: follower
+        // `k + 1` (0-based row) with its law and link; its predecessor's row is the one before,
+        // whose command was applied just before.
+        let Formation {
+            scenario, rows, laws, links, radii, rings, errors, metrics, drive, saturated, ..
+        } = self;
+        let faults = &scenario.faults[..];
+        let n = laws.len().min(links.len());
+        let (rows, radii, rings, errors, saturated) =
+            (&mut rows[..=n], &radii[..=n], &rings[..=n], &mut errors[..=n], &mut saturated[..=n]);
+        for (k, (law, l)) in laws.iter().zip(links.iter_mut()).enumerate() {
+            let (pred, me) = (rows[k], rows[k + 1]);
             let truth = LinkTruth::new(pred.pose, me.pose);
-            let sigma = self.laws[k].side.sign();
-            let (pred_radius, my_radius) = (self.radii[k], self.radii[k + 1]);
+            let sigma = law.side.sign();
             let (link_silent, blind, stopped) = (
-                self.faulty(k + 1, FaultKind::Link, t),
-                self.faulty(k + 2, FaultKind::Sensor, t),
-                self.faulty(k + 2, FaultKind::Stop, t),
+                faulty(faults, k + 1, FaultKind::Link, t),
+                faulty(faults, k + 2, FaultKind::Sensor, t),
+                faulty(faults, k + 2, FaultKind::Stop, t),
             );
-            let l = &mut self.links[k];
             // R_{i−1} measures the bearing of R_i (expected at −σπ/2) and sends α with its
             // applied command of this period.
             let target = RelativeTarget {
                 position: me.pose.position(),
-                radius: my_radius,
+                radius: radii[k + 1],
                 expected_bearing: -sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_follower;
             if let Some(seen) = dev
-                .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
+                .measure_truth(t, truth.to_follower, &target, rings[k].as_ref(), rng)
                 .filter(|_| !link_silent)
             {
                 let message = PredecessorMessage {
@@ -616,21 +623,34 @@ impl Formation {
             let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
             let target = RelativeTarget {
                 position: pred.pose.position(),
-                radius: pred_radius,
+                radius: radii[k],
                 expected_bearing: sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_predecessor;
             let measurement = dev
-                .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
+                .measure_truth(t, truth.to_predecessor, &target, rings[k + 1].as_ref(), rng)
                 .filter(|_| !blind);
             // Fallback without a measurement or a message: stop (bounded, and never runs away).
             let command = match (measurement, message) {
-                (Some(m), Some(msg)) => self.laws[k].command(m, msg),
+                (Some(m), Some(msg)) => law.command(m, msg),
                 _ => Command::STOP,
             };
-            self.rows[k + 1].command =
-                if stopped { Command::STOP } else { self.apply_limits(k + 1, command) };
-            self.follower_truth(k, t, &truth);
+            rows[k + 1].command = if stopped {
+                Command::STOP
+            } else {
+                limited(drive.as_ref(), me.command, command, dt, metrics, &mut saturated[k + 1].1)
+            };
+            // The ground truth of this follower: its errors from the link's true geometry (each
+            // follower's go to its own accumulator, so their order among the metrics' updates
+            // does not matter).
+            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
+            errors[k + 1] = ErrorRow {
+                d_err: Some(e.d_err),
+                beta_err: Some(e.beta_err),
+                gamma: Some(e.gamma),
+                wall_err: None,
+            };
+            metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
 
         // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
@@ -824,36 +844,20 @@ impl Formation {
 
     /// Robot `i`'s command through its wheels; `rows[i].command` still holds last period's.
     fn apply_limits(&mut self, i: usize, command: Command) -> Command {
-        match &self.drive {
-            Some(d) => {
-                let (c, saturated) = d.limit(self.rows[i].command, command, self.scenario.dt);
-                self.metrics.saturation_events += u64::from(saturated);
-                self.saturated[i].1 = saturated;
-                c
-            }
-            None => command,
-        }
-    }
-
-    /// Ground-truth errors of follower `k` (0-based) this period, from its link's true geometry,
-    /// into `self.errors` and the metrics (with the link at hand, in the followers' loop; each
-    /// follower's errors go to its own accumulator, so the order among the metrics' updates
-    /// does not matter).
-    fn follower_truth(&mut self, k: usize, t: f64, truth: &LinkTruth) {
-        let law = &self.laws[k];
-        let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
-        self.errors[k + 1] = ErrorRow {
-            d_err: Some(e.d_err),
-            beta_err: Some(e.beta_err),
-            gamma: Some(e.gamma),
-            wall_err: None,
-        };
-        self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
+        let previous = self.rows[i].command;
+        limited(
+            self.drive.as_ref(),
+            previous,
+            command,
+            self.scenario.dt,
+            &mut self.metrics,
+            &mut self.saturated[i].1,
+        )
     }
 
     /// The rest of the ground truth of this period (before the move): the leader's wall error and
-    /// the distances, into `self.errors` and the metrics (the followers' errors:
-    /// [`Formation::follower_truth`]).
+    /// the distances, into `self.errors` and the metrics (the followers' errors are found in
+    /// their loop).
     fn ground_truth(&mut self, wall: Option<&Wall>, t: f64) {
         self.wall_clearances(wall);
         let wall_err = match (&self.leader, self.wall_distances.first()) {
@@ -925,6 +929,32 @@ impl Formation {
             c.finish(self.time(), m.leader.path_length, ideal)
         });
         m
+    }
+}
+
+/// Whether robot `robot` (1-based) has a fault of `kind` at time `t`, among `faults`.
+fn faulty(faults: &[Fault], robot: usize, kind: FaultKind, t: f64) -> bool {
+    faults.iter().any(|f| f.robot == robot && f.kind == kind && f.t <= t)
+}
+
+/// `command` through the wheels `drive` (none: as it is), from last period's `previous`;
+/// a saturation is counted in `metrics` and flagged in `saturated` (this period's flag).
+fn limited(
+    drive: Option<&DiffDrive>,
+    previous: Command,
+    command: Command,
+    dt: f64,
+    metrics: &mut MetricsAccumulator,
+    saturated: &mut bool,
+) -> Command {
+    match drive {
+        Some(d) => {
+            let (c, now) = d.limit(previous, command, dt);
+            metrics.saturation_events += u64::from(now);
+            *saturated = now;
+            c
+        }
+        None => command,
     }
 }
 
