@@ -218,6 +218,8 @@ pub(crate) struct Formation {
     return_mounts: Vec<usize>,
     /// Body radius of each robot, length unit.
     radii: Vec<f64>,
+    /// Twice the largest of `radii`: no two robots farther apart touch, length unit.
+    max_contact_reach: f64,
     /// Whether each robot was against the wall last period (collisions count as they begin).
     touching_wall: Vec<bool>,
     /// Each robot's distance to the wall this period, or a bound on it (empty without a wall).
@@ -397,6 +399,9 @@ impl Formation {
             })
             .collect();
         let any_ring = rings.iter().any(Option::is_some);
+        let radii: Vec<f64> = std::iter::once(scenario.leader.radius)
+            .chain(std::iter::repeat_n(f.radius, f.followers))
+            .collect();
         Formation {
             offset,
             leader,
@@ -412,9 +417,8 @@ impl Formation {
             rows,
             returns: Vec::with_capacity(3),
             return_mounts: Vec::with_capacity(3),
-            radii: std::iter::once(scenario.leader.radius)
-                .chain(std::iter::repeat_n(f.radius, f.followers))
-                .collect(),
+            max_contact_reach: 2.0 * radii.iter().copied().fold(0.0, f64::max),
+            radii,
             touching_wall: vec![false; f.followers + 1],
             wall_distances: Vec::with_capacity(f.followers + 1),
             wall_anchors: vec![None; f.followers + 1],
@@ -780,7 +784,7 @@ impl Formation {
 
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
-        let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
+        let max_reach = self.max_contact_reach;
         let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
         self.sweep_current = true;
         let now = &mut self.sweep_contacts;
@@ -1110,11 +1114,23 @@ fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) 
 /// sorts under one total order, and an insertion step only swaps neighbours strictly out of
 /// order (never equal keys), so the result is the one `sort_by` gives: the same bytes.
 fn sort_kept_order(sweep: &mut [SweepEntry]) {
+    // `total_cmp(a, b) == Greater`, deciding the usual case (keys that compare, and differ) by
+    // one comparison: there the total order is the numeric one; equal keys (±0 among them) and
+    // NaN are left to `total_cmp`.
+    let greater = |a: f64, b: f64| {
+        if a < b {
+            false
+        } else if a > b {
+            true
+        } else {
+            a.total_cmp(&b) == core::cmp::Ordering::Greater
+        }
+    };
     let budget = 8 * sweep.len() + 64;
     let mut moves = 0;
     for i in 1..sweep.len() {
         let mut j = i;
-        while j > 0 && sweep[j - 1].key.total_cmp(&sweep[j].key) == core::cmp::Ordering::Greater {
+        while j > 0 && greater(sweep[j - 1].key, sweep[j].key) {
             sweep.swap(j - 1, j);
             j -= 1;
             moves += 1;
