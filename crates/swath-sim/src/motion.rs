@@ -26,7 +26,7 @@ pub enum Integration {
 
 impl Integration {
     /// The pose after `dt` seconds of `(v, ω)` from `pose`.
-    #[inline]
+    #[inline(always)]
     pub fn step(self, pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         match self {
             Integration::Exact => arc_step(pose, v, omega, dt),
