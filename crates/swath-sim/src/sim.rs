@@ -236,6 +236,11 @@ pub(crate) struct Formation {
     /// sweep at the end of a period, cleared when the robots move (poses change nowhere else),
     /// so that the ground truth of the next period sweeps without sorting or checking.
     sweep_current: bool,
+    /// A lower bound on the distance between any two robots' centres as they are now (the true
+    /// distance between their float positions), when known: the last exactly computed minimum
+    /// less what the robots have moved since ([`pair_floor_after`]). While it clears the run's
+    /// minimum so far and the contact reach, neither sweep can find anything.
+    pair_floor: Option<f64>,
     /// Scratch for the contacts found this period.
     sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
@@ -426,6 +431,7 @@ impl Formation {
             robot_contacts: Vec::new(),
             sweep: Vec::with_capacity(f.followers + 1),
             sweep_current: false,
+            pair_floor: None,
             sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
@@ -738,6 +744,9 @@ impl Formation {
         let t = self.time();
         let offset = self.offset;
         self.sweep_current = false;
+        // Taken now, so that a move cut short by an error leaves no bound behind.
+        let pair_floor = self.pair_floor.take();
+        let mut longest_move_sq = 0.0_f64;
         for i in 0..self.rows.len() {
             let row = self.rows[i];
             if !row.command.is_finite() {
@@ -769,8 +778,11 @@ impl Formation {
             if let Some(c) = &mut self.coverage {
                 c.sweep(i, row.pose, next);
             }
+            let moved = next.position() - row.pose.position();
+            longest_move_sq = longest_move_sq.max(moved.dot(moved));
             self.rows[i].pose = next;
         }
+        self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, longest_move_sq));
         if let Some(c) = &mut self.coverage {
             c.end_period(t + dt);
         }
@@ -785,10 +797,16 @@ impl Formation {
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let max_reach = self.max_contact_reach;
-        let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
-        self.sweep_current = true;
         let now = &mut self.sweep_contacts;
         now.clear();
+        // Robots surely farther apart than any two radii: no contacts, and nothing to sweep.
+        let apart = self.pair_floor.is_some_and(|floor| surely_farther(floor, max_reach));
+        let sweep: &[SweepEntry] = if apart {
+            &[]
+        } else {
+            self.sweep_current = true;
+            sort_along_wider_axis(&mut self.sweep, &self.rows)
+        };
         for (k, a) in sweep.iter().enumerate() {
             for b in &sweep[k + 1..] {
                 if b.key - a.key > max_reach {
@@ -874,15 +892,21 @@ impl Formation {
         if let Some(e) = wall_err {
             self.metrics.add_wall_error(t, e);
         }
-        if self.rows.len() >= 2 {
+        // Only a distance below the run's minimum so far can change the metrics: where every
+        // pair is surely farther apart, the minimum stays what it is.
+        let unchanged = self
+            .pair_floor
+            .zip(self.metrics.min_robot_distance())
+            .is_some_and(|(floor, least)| surely_farther(floor, least));
+        if self.rows.len() >= 2 && !unchanged {
             let sweep = if self.sweep_current {
                 &self.sweep
             } else {
                 sort_along_wider_axis(&mut self.sweep, &self.rows)
             };
-            // Only a distance below the run's minimum so far can change the metrics.
-            let floor = self.metrics.min_robot_distance().unwrap_or(f64::INFINITY);
-            self.metrics.add_robot_distance(min_pairwise_distance(sweep, floor));
+            let least = min_pairwise_distance(sweep);
+            self.pair_floor = Some(least * (1.0 - DISTANCE_SLACK));
+            self.metrics.add_robot_distance(least);
         }
     }
 
@@ -1142,16 +1166,14 @@ fn sort_kept_order(sweep: &mut [SweepEntry]) {
     }
 }
 
-/// The smallest distance between two robots' centres, or `floor` when no pair is closer:
-/// `min(floor, min over pairs of hypot)`, exactly. A sweep along the wider axis (`sweep`, from
-/// [`sort_along_wider_axis`]) prunes the pairs farther apart on it than the best so far, which
-/// starts at `floor` (exact: a pair `gap` apart on the axis is at least `gap` apart, and a
-/// faithfully rounded `hypot` is at least its larger component, a float below the true length;
-/// [`clearly_farther`] never rejects a pair closer than the best). With `floor` the run's
-/// minimum so far, the pairs that cannot lower it cost no `hypot`, and the minimum it then
-/// keeps, `min(floor, ·)`, is the one an unbounded sweep would give.
-fn min_pairwise_distance(sweep: &[SweepEntry], floor: f64) -> f64 {
-    let mut best = floor;
+/// The smallest distance between two robots' centres (`hypot` of their difference), exactly:
+/// a sweep along the wider axis (`sweep`, from [`sort_along_wider_axis`]) prunes the pairs
+/// farther apart on it than the best so far (a pair `gap` apart on the axis is at least `gap`
+/// apart, and a faithfully rounded `hypot` is at least its larger component, a float below the
+/// true length; [`clearly_farther`] never rejects a pair closer than the best). O(n log n) for
+/// spread-out formations; infinite for fewer than two robots.
+fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
+    let mut best = f64::INFINITY;
     for (k, a) in sweep.iter().enumerate() {
         for b in &sweep[k + 1..] {
             if b.key - a.key >= best {
@@ -1164,6 +1186,31 @@ fn min_pairwise_distance(sweep: &[SweepEntry], floor: f64) -> f64 {
         }
     }
     best
+}
+
+/// Relative slack between a computed distance between two robots and the true distance between
+/// their float positions, and on the other roundings of [`pair_floor_after`]: far above the
+/// error of a faithful `hypot` (an ulp, 2.2e-16) of a difference rounded once per component
+/// (half an ulp each), far below any distance the metrics report.
+const DISTANCE_SLACK: f64 = 1e-13;
+
+/// True when every two robots whose true distance is at least `floor` ([`Formation`]'s
+/// `pair_floor`) have a computed distance (a faithful `hypot` of their difference: std's in
+/// [`min_pairwise_distance`], libm's in the contacts) greater than `distance`: neither sweep
+/// can then find a pair at or below it.
+fn surely_farther(floor: f64, distance: f64) -> bool {
+    floor * (1.0 - 2.0 * DISTANCE_SLACK) > distance
+}
+
+/// The bound on the robots' distances after a move in which none went farther than
+/// `√longest_move_sq` (the squared length of its computed displacement), from the bound `floor`
+/// before it: two robots' distance changes by at most the sum of their moves (the triangle
+/// inequality), here taken at twice the longest; the slack covers the rounding of the
+/// displacements, of the root and of this difference. Negative: no bound worth the name
+/// (every test against it fails).
+fn pair_floor_after(floor: f64, longest_move_sq: f64) -> f64 {
+    let longest = longest_move_sq.sqrt() * (1.0 + DISTANCE_SLACK);
+    (floor - 2.0 * longest) - DISTANCE_SLACK * floor.abs()
 }
 
 /// True when `|delta| > distance` for certain, judged on the squared length without a square
@@ -1295,17 +1342,19 @@ mod tests {
     }
 
     proptest! {
-        /// The sweep from a floor is `min(floor, every pair's hypot)` bit for bit: floors at,
-        /// just above and just below the true minimum, far below and above it, with robots on
-        /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread.
+        /// The sweep's minimum is the minimum of every pair's `hypot` bit for bit, with robots on
+        /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread; and the
+        /// bound it leaves, carried through moves, stays below every pair's computed distance
+        /// (std's and libm's `hypot`) after them.
         #[test]
-        fn min_pairwise_distance_is_the_floored_minimum_over_all_pairs(
+        fn min_pairwise_distance_and_its_floor_hold_over_all_pairs(
             points in proptest::collection::vec((-20i32..20, -6i32..6), 2..30),
-            scale in proptest::sample::select(vec![0.5, 0.37, 1.0]),
+            scale in proptest::sample::select(vec![0.5, 0.37, 1.0, 1e4 + 0.3]),
             jitter in proptest::collection::vec((-1e-3..1e-3f64, -1e-3..1e-3f64), 30),
             jittered in proptest::bool::ANY,
+            moves in proptest::collection::vec(proptest::collection::vec((-0.05..0.05f64, -0.05..0.05f64), 30), 0..4),
         ) {
-            let rows: Vec<RobotRow> = points
+            let mut rows: Vec<RobotRow> = points
                 .iter()
                 .zip(&jitter)
                 .map(|(&(x, y), &(dx, dy))| {
@@ -1314,19 +1363,54 @@ mod tests {
                     RobotRow { pose, command: Command::STOP }
                 })
                 .collect();
-            let mut exact = f64::INFINITY;
-            for (i, a) in rows.iter().enumerate() {
-                for b in &rows[i + 1..] {
-                    let delta = b.pose.position() - a.pose.position();
-                    exact = exact.min(delta.x.hypot(delta.y));
+            let every_pair = |rows: &[RobotRow], distance: &dyn Fn(Vec2) -> f64| {
+                let mut least = f64::INFINITY;
+                for (i, a) in rows.iter().enumerate() {
+                    for b in &rows[i + 1..] {
+                        least = least.min(distance(b.pose.position() - a.pose.position()));
+                    }
                 }
-            }
+                least
+            };
+            let (std_hypot, libm_hypot) = (|d: Vec2| d.x.hypot(d.y), |d: Vec2| d.norm());
+            let exact = every_pair(&rows, &std_hypot);
             let mut sweep = Vec::new();
-            let sweep = sort_along_wider_axis(&mut sweep, &rows);
-            let up = libm::nextafter(exact, f64::INFINITY);
-            let down = libm::nextafter(exact, f64::NEG_INFINITY);
-            for floor in [f64::INFINITY, exact, up, down, 0.5 * exact, 2.0 * exact + 1.0, 0.0] {
-                prop_assert_eq!(min_pairwise_distance(sweep, floor).to_bits(), floor.min(exact).to_bits(), "floor {}", floor);
+            let least = min_pairwise_distance(sort_along_wider_axis(&mut sweep, &rows));
+            prop_assert_eq!(least.to_bits(), exact.to_bits());
+            let mut floor = least * (1.0 - DISTANCE_SLACK);
+            for step in &moves {
+                let mut longest_move_sq = 0.0_f64;
+                for (r, &(dx, dy)) in rows.iter_mut().zip(step) {
+                    let next = Pose::new(r.pose.x + dx, r.pose.y + dy, 0.0);
+                    let moved = next.position() - r.pose.position();
+                    longest_move_sq = longest_move_sq.max(moved.dot(moved));
+                    r.pose = next;
+                }
+                floor = pair_floor_after(floor, longest_move_sq);
+                let (std_least, libm_least) = (every_pair(&rows, &std_hypot), every_pair(&rows, &libm_hypot));
+                prop_assert!(!surely_farther(floor, std_least), "floor {} against {}", floor, std_least);
+                prop_assert!(!surely_farther(floor, libm_least), "floor {} against {}", floor, libm_least);
+            }
+        }
+    }
+
+    /// Two robots heading straight at each other, each by the longest move: the bound after it
+    /// is the new distance less the slack, so it is sound and tight (at 1e-11 relative), at
+    /// distances from 1e-3 to 1e4 and positions up to 1e6.
+    #[test]
+    fn pair_floor_after_a_head_on_move_is_tight() {
+        for (x, d, step) in
+            [(0.0, 2.0, 0.019), (1e6, 2.0, 0.019), (-3e3, 1e4, 7.0), (5.0, 1e-3, 1e-4), (0.1, 0.3, 0.1)]
+        {
+            let (a, b) = (Vec2::new(x, 1.0), Vec2::new(x + d, 1.0));
+            let (a2, b2) = (Vec2::new(x + step, 1.0), Vec2::new(x + d - step, 1.0));
+            let least = (b - a).x.hypot((b - a).y);
+            let moved = a2 - a;
+            let floor = pair_floor_after(least * (1.0 - DISTANCE_SLACK), moved.dot(moved));
+            let now = b2 - a2;
+            for distance in [now.x.hypot(now.y), now.norm()] {
+                assert!(!surely_farther(floor, distance), "{x} {d} {step}");
+                assert!(surely_farther(floor, distance * (1.0 - 1e-11)), "{x} {d} {step}");
             }
         }
     }
