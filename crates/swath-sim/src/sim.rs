@@ -779,7 +779,11 @@ impl Formation {
                 c.sweep(i, row.pose, next);
             }
             let moved = next.position() - row.pose.position();
-            longest_move_sq = longest_move_sq.max(moved.dot(moved));
+            // (A comparison rather than `f64::max`: the positions are finite, so no NaN.)
+            let move_sq = moved.dot(moved);
+            if move_sq > longest_move_sq {
+                longest_move_sq = move_sq;
+            }
             self.rows[i].pose = next;
         }
         self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, longest_move_sq));

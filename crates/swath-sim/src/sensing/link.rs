@@ -94,7 +94,10 @@ impl Link {
     #[inline]
     pub fn receive(&mut self) -> Option<PredecessorMessage> {
         let latency = u64::from(self.params.latency);
-        while let Some(&(sent, message)) = self.in_flight.front() {
+        // Without latency nothing is ever queued (`send` holds it at once).
+        while latency > 0
+            && let Some(&(sent, message)) = self.in_flight.front()
+        {
             if sent + latency > self.period {
                 break;
             }
@@ -119,27 +122,46 @@ mod tests {
     use super::*;
     use crate::rng::{Device, stream};
 
-    /// The link as it was before latency 0 skipped the queue: every message through it.
-    fn queued(
-        link: &mut Link,
-        message: Option<PredecessorMessage>,
-        rng: &mut Rng,
-    ) -> Option<PredecessorMessage> {
-        if let Some(m) = message
-            && !rng.chance(link.params.loss)
-        {
-            link.in_flight.push_back((link.period, m));
+    /// The link as it was before latency 0 skipped the queue: every message through it, and
+    /// `receive` draining it.
+    struct Queued {
+        link: Link,
+    }
+
+    impl Queued {
+        fn period(
+            &mut self,
+            message: Option<PredecessorMessage>,
+            rng: &mut Rng,
+        ) -> Option<PredecessorMessage> {
+            let link = &mut self.link;
+            if let Some(m) = message
+                && !rng.chance(link.params.loss)
+            {
+                link.in_flight.push_back((link.period, m));
+            }
+            let latency = u64::from(link.params.latency);
+            while let Some(&(sent, message)) = link.in_flight.front() {
+                if sent + latency > link.period {
+                    break;
+                }
+                link.held = Some(message);
+                link.held_sent = Some(sent);
+                link.in_flight.pop_front();
+            }
+            link.period += 1;
+            link.held
         }
-        link.receive()
     }
 
     /// Without latency, holding the message at once is the queue's behaviour: the same message,
-    /// age and random draws, period after period, with messages skipped and lost.
+    /// age and random draws, period after period, with messages skipped and lost (and with
+    /// latency, the queue as it was).
     #[test]
     fn latency_zero_without_the_queue_is_the_queue() {
-        for loss in [0.0, 0.3, 1.0] {
-            let params = LinkParams { latency: 0, loss };
-            let (mut fast, mut slow) = (Link::new(params), Link::new(params));
+        for (latency, loss) in [0, 1, 3].into_iter().flat_map(|l| [(l, 0.0), (l, 0.3), (l, 1.0)]) {
+            let params = LinkParams { latency, loss };
+            let (mut fast, mut slow) = (Link::new(params), Queued { link: Link::new(params) });
             let (mut fast_rng, mut slow_rng) =
                 (stream(5, 2, Device::LinkToFollower), stream(5, 2, Device::LinkToFollower));
             for n in 0..200u32 {
@@ -149,10 +171,10 @@ mod tests {
                     fast.send(m, &mut fast_rng);
                 }
                 let got = fast.receive();
-                let want = queued(&mut slow, message, &mut slow_rng);
+                let want = slow.period(message, &mut slow_rng);
                 assert_eq!(got, want, "loss {loss}, period {n}");
-                assert_eq!(fast.age(), slow.age());
-                assert!(fast.in_flight.is_empty());
+                assert_eq!(fast.age(), slow.link.age());
+                assert!(latency > 0 || fast.in_flight.is_empty());
             }
             assert_eq!(fast_rng.uniform().to_bits(), slow_rng.uniform().to_bits());
         }
