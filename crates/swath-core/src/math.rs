@@ -241,7 +241,7 @@ impl Pose {
 /// two wrapped angles), so those are handled by one comparison and at most one exact
 /// subtraction: for `π < |angle| ≤ 3π`, `angle ∓ 2π` is exact (Sterbenz: the operands are
 /// within a factor 2 of each other) and is what `remainder` returns there, so the result is the
-/// same bit for bit as the general path ([`wrap_far_angle`]).
+/// same bit for bit as the general path (`wrap_far_angle`).
 #[inline]
 pub fn wrap_angle(angle: f64) -> f64 {
     if angle > -PI && angle <= PI {
