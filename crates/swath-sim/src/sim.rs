@@ -749,12 +749,12 @@ impl Formation {
         let mut longest_move_sq = 0.0_f64;
         for i in 0..self.rows.len() {
             let row = self.rows[i];
-            if !row.command.is_finite() {
-                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "command", t });
-            }
             let mut next = self.scenario.integration.step(row.pose, row.command.v, row.command.omega, dt);
-            if !next.is_finite() {
-                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "pose", t });
+            // The command and the pose it leads to checked by one test (the step is a pure
+            // function, so taking it first changes nothing); which one went bad, only then.
+            if !all_finite([row.command.v, row.command.omega, next.x, next.y, next.phi]) {
+                let quantity = if row.command.is_finite() { "pose" } else { "command" };
+                return Err(SimError::NonFinite { robot: offset + i + 1, quantity, t });
             }
             let blocked =
                 wall.is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
@@ -962,6 +962,12 @@ impl Formation {
         });
         m
     }
+}
+
+/// True when every one of `values` is finite, by one comparison: `x − x` is exactly 0 for a
+/// finite `x` and NaN for an infinite or NaN one, and a sum of zeros is 0 while a NaN stays NaN.
+fn all_finite<const N: usize>(values: [f64; N]) -> bool {
+    values.iter().fold(0.0, |sum, &x| sum + (x - x)) == 0.0
 }
 
 /// Whether robot `robot` (1-based) has a fault of `kind` at time `t`, among `faults`.
@@ -1279,6 +1285,21 @@ mod tests {
                     blocks(&wall, from, to, radius, clearance),
                     blocks_with_length(&wall, from, to, radius, clearance)
                 );
+            }
+        }
+    }
+
+    /// The one-comparison test is `is_finite` of each value, with every kind of value in every
+    /// place.
+    #[test]
+    fn all_finite_is_every_is_finite() {
+        let kinds = [0.0, -0.0, 1.5, -3e300, f64::MAX, 5e-324, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        for a in kinds {
+            for b in kinds {
+                for c in kinds {
+                    let values = [a, 1.0, b, -2.0, c];
+                    assert_eq!(all_finite(values), values.iter().all(|v| v.is_finite()), "{values:?}");
+                }
             }
         }
     }
