@@ -13,7 +13,11 @@ struct Stat {
 impl Stat {
     fn add(&mut self, x: f64) {
         let a = x.abs();
-        self.max = self.max.max(a);
+        // A comparison rather than `f64::max` (cheaper): the same maximum, as both skip a NaN
+        // and `a` is never −0.
+        if a > self.max {
+            self.max = a;
+        }
         self.sum_sq += a * a;
         self.n += 1;
     }
@@ -186,6 +190,11 @@ impl MetricsAccumulator {
     /// A robot-to-robot distance seen this period.
     pub fn add_robot_distance(&mut self, d: f64) {
         self.min_robot_distance = Some(self.min_robot_distance.map_or(d, |m| m.min(d)));
+    }
+
+    /// The smallest robot-to-robot distance added so far.
+    pub fn min_robot_distance(&self) -> Option<f64> {
+        self.min_robot_distance
     }
 
     /// The smallest robot-to-wall distance added so far.

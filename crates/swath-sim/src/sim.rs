@@ -25,7 +25,7 @@ use crate::coverage::Coverage;
 use crate::metrics::{Metrics, MetricsAccumulator};
 use crate::mission::{Mission, Plan};
 use crate::rng::{Device, Rng, stream};
-use crate::scenario::{FaultKind, LeaderMode, Scenario};
+use crate::scenario::{Fault, FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
     BodyGrid, Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
     alpha_from_bearing,
@@ -197,10 +197,10 @@ pub(crate) struct Formation {
     leader: LeaderController,
     laws: Vec<FollowerLaw>,
     links: Vec<FollowerLink>,
-    /// Each link's true geometry this period (shared by its two sensors and the ground truth).
-    link_truth: Vec<LinkTruth>,
     /// Every robot's range ring: the leader's always (its wall sensors), the others' in ring mode.
     rings: Vec<Option<RangeRing>>,
+    /// Whether any robot has a ring (else there is nothing to measure: no rays, as in W3).
+    any_ring: bool,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
     /// own (alone), or those of a crowd near the robot whose ring is measured.
     bodies: Vec<(Vec2, f64)>,
@@ -218,6 +218,8 @@ pub(crate) struct Formation {
     return_mounts: Vec<usize>,
     /// Body radius of each robot, length unit.
     radii: Vec<f64>,
+    /// Twice the largest of `radii`: no two robots farther apart touch, length unit.
+    max_contact_reach: f64,
     /// Whether each robot was against the wall last period (collisions count as they begin).
     touching_wall: Vec<bool>,
     /// Each robot's distance to the wall this period, or a bound on it (empty without a wall).
@@ -230,6 +232,15 @@ pub(crate) struct Formation {
     robot_contacts: Vec<(usize, usize)>,
     /// Robots sorted along the wider axis for the pairwise sweeps, kept from period to period.
     sweep: Vec<SweepEntry>,
+    /// Whether `sweep` holds the robots' present positions, sorted: set by the contacts'
+    /// sweep at the end of a period, cleared when the robots move (poses change nowhere else),
+    /// so that the ground truth of the next period sweeps without sorting or checking.
+    sweep_current: bool,
+    /// A lower bound on the distance between any two robots' centres as they are now (the true
+    /// distance between their float positions), when known: the last exactly computed minimum
+    /// less what the robots have moved since ([`pair_floor_after`]). While it clears the run's
+    /// minimum so far and the contact reach, neither sweep can find anything.
+    pair_floor: Option<f64>,
     /// Scratch for the contacts found this period.
     sweep_contacts: Vec<(usize, usize)>,
     /// How many of the scenario's faults (sorted by time) have been announced.
@@ -385,20 +396,24 @@ impl Formation {
             })
             .collect();
         let ring_mode = sensing.relative.mode == RelativeMode::Ring;
-        let rings = (1..=f.followers + 1)
+        let rings: Vec<Option<RangeRing>> = (1..=f.followers + 1)
             .map(|i| {
                 let wanted =
                     if i == 1 { matches!(leader, LeaderController::Servo { .. }) } else { ring_mode };
                 wanted.then(|| RangeRing::new(&sensing.range, seed, offset + i))
             })
             .collect();
+        let any_ring = rings.iter().any(Option::is_some);
+        let radii: Vec<f64> = std::iter::once(scenario.leader.radius)
+            .chain(std::iter::repeat_n(f.radius, f.followers))
+            .collect();
         Formation {
             offset,
             leader,
             laws: vec![law; f.followers],
             links,
-            link_truth: Vec::with_capacity(f.followers),
             rings,
+            any_ring,
             bodies: Vec::with_capacity(f.followers + 1),
             ray_anchors: vec![None; f.followers + 1],
             ray_margin,
@@ -407,15 +422,16 @@ impl Formation {
             rows,
             returns: Vec::with_capacity(3),
             return_mounts: Vec::with_capacity(3),
-            radii: std::iter::once(scenario.leader.radius)
-                .chain(std::iter::repeat_n(f.radius, f.followers))
-                .collect(),
+            max_contact_reach: 2.0 * radii.iter().copied().fold(0.0, f64::max),
+            radii,
             touching_wall: vec![false; f.followers + 1],
             wall_distances: Vec::with_capacity(f.followers + 1),
             wall_anchors: vec![None; f.followers + 1],
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
             sweep: Vec::with_capacity(f.followers + 1),
+            sweep_current: false,
+            pair_floor: None,
             sweep_contacts: Vec::new(),
             faults_announced: 0,
             debug_hits: Vec::new(),
@@ -479,7 +495,7 @@ impl Formation {
 
     /// Whether robot `robot` (1-based) has a fault of `kind` at time `t`.
     fn faulty(&self, robot: usize, kind: FaultKind, t: f64) -> bool {
-        self.scenario.faults.iter().any(|f| f.robot == robot && f.kind == kind && f.t <= t)
+        faulty(&self.scenario.faults, robot, kind, t)
     }
 
     /// The first phase of a control period: faults, sensing (the rings see `wall` and the
@@ -500,7 +516,9 @@ impl Formation {
             self.faults_announced += 1;
         }
 
-        self.measure_rings(wall, neighbours);
+        if self.any_ring {
+            self.measure_rings(wall, neighbours);
+        }
 
         // Leader.
         let leader_blind = self.faulty(1, FaultKind::Sensor, t);
@@ -569,30 +587,35 @@ impl Formation {
             observer.on_leader_frame_switch(t, offset + 1, origin)?;
         }
 
-        // Followers, in chain order.
-        self.link_truth.clear();
-        for k in 0..self.laws.len() {
-            let (pred, me) = (self.rows[k], self.rows[k + 1]);
+        // Followers, in chain order. The loop borrows the formation's parts apart: follower
+        // `k + 1` (0-based row) with its law and link; its predecessor's row is the one before,
+        // whose command was applied just before.
+        let Formation {
+            scenario, rows, laws, links, radii, rings, errors, metrics, drive, saturated, ..
+        } = self;
+        let faults = &scenario.faults[..];
+        let n = laws.len().min(links.len());
+        let (rows, radii, rings, errors, saturated) =
+            (&mut rows[..=n], &radii[..=n], &rings[..=n], &mut errors[..=n], &mut saturated[..=n]);
+        for (k, (law, l)) in laws.iter().zip(links.iter_mut()).enumerate() {
+            let (pred, me) = (rows[k], rows[k + 1]);
             let truth = LinkTruth::new(pred.pose, me.pose);
-            self.link_truth.push(truth);
-            let sigma = self.laws[k].side.sign();
-            let (pred_radius, my_radius) = (self.radii[k], self.radii[k + 1]);
+            let sigma = law.side.sign();
             let (link_silent, blind, stopped) = (
-                self.faulty(k + 1, FaultKind::Link, t),
-                self.faulty(k + 2, FaultKind::Sensor, t),
-                self.faulty(k + 2, FaultKind::Stop, t),
+                faulty(faults, k + 1, FaultKind::Link, t),
+                faulty(faults, k + 2, FaultKind::Sensor, t),
+                faulty(faults, k + 2, FaultKind::Stop, t),
             );
-            let l = &mut self.links[k];
             // R_{i−1} measures the bearing of R_i (expected at −σπ/2) and sends α with its
             // applied command of this period.
             let target = RelativeTarget {
                 position: me.pose.position(),
-                radius: my_radius,
+                radius: radii[k + 1],
                 expected_bearing: -sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_follower;
             if let Some(seen) = dev
-                .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
+                .measure_truth(t, truth.to_follower, &target, rings[k].as_ref(), rng)
                 .filter(|_| !link_silent)
             {
                 let message = PredecessorMessage {
@@ -604,31 +627,50 @@ impl Formation {
             }
             // A held message older than STALE_MESSAGE describes a predecessor that may have
             // stopped long ago: following it would run away, so it counts as no message.
-            let fresh = |age: Option<u64>| age.is_some_and(|a| a as f64 * dt <= STALE_MESSAGE);
+            // (Age 0, a message of this period, is fresh for any dt: 0 · dt = 0; without the
+            // conversion.)
+            let fresh = |age: Option<u64>| age.is_some_and(|a| a == 0 || a as f64 * dt <= STALE_MESSAGE);
             let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
             let target = RelativeTarget {
                 position: pred.pose.position(),
-                radius: pred_radius,
+                radius: radii[k],
                 expected_bearing: sigma * FRAC_PI_2,
             };
             let (dev, rng) = &mut l.to_predecessor;
             let measurement = dev
-                .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
+                .measure_truth(t, truth.to_predecessor, &target, rings[k + 1].as_ref(), rng)
                 .filter(|_| !blind);
             // Fallback without a measurement or a message: stop (bounded, and never runs away).
             let command = match (measurement, message) {
-                (Some(m), Some(msg)) => self.laws[k].command(m, msg),
+                (Some(m), Some(msg)) => law.command(m, msg),
                 _ => Command::STOP,
             };
-            self.rows[k + 1].command =
-                if stopped { Command::STOP } else { self.apply_limits(k + 1, command) };
+            rows[k + 1].command = if stopped {
+                Command::STOP
+            } else {
+                limited(drive.as_ref(), me.command, command, dt, metrics, &mut saturated[k + 1].1)
+            };
+            // The ground truth of this follower: its errors from the link's true geometry (each
+            // follower's go to its own accumulator, so their order among the metrics' updates
+            // does not matter).
+            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
+            errors[k + 1] = ErrorRow {
+                d_err: Some(e.d_err),
+                beta_err: Some(e.beta_err),
+                gamma: Some(e.gamma),
+                wall_err: None,
+            };
+            metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
         }
 
-        for (i, s) in self.saturated.iter_mut().enumerate() {
-            if s.1 && !s.0 {
-                observer.on_event(t, offset + i + 1, "saturation")?;
+        // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
+        if self.drive.is_some() {
+            for (i, s) in self.saturated.iter_mut().enumerate() {
+                if s.1 && !s.0 {
+                    observer.on_event(t, offset + i + 1, "saturation")?;
+                }
+                *s = (s.1, false);
             }
-            *s = (s.1, false);
         }
         self.ground_truth(wall, t);
         Ok(())
@@ -701,14 +743,18 @@ impl Formation {
         let dt = self.scenario.dt;
         let t = self.time();
         let offset = self.offset;
+        self.sweep_current = false;
+        // Taken now, so that a move cut short by an error leaves no bound behind.
+        let pair_floor = self.pair_floor.take();
+        let mut longest_move_sq = 0.0_f64;
         for i in 0..self.rows.len() {
             let row = self.rows[i];
-            if !row.command.is_finite() {
-                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "command", t });
-            }
             let mut next = self.scenario.integration.step(row.pose, row.command.v, row.command.omega, dt);
-            if !next.is_finite() {
-                return Err(SimError::NonFinite { robot: offset + i + 1, quantity: "pose", t });
+            // The command and the pose it leads to checked by one test (the step is a pure
+            // function, so taking it first changes nothing); which one went bad, only then.
+            if !all_finite([row.command.v, row.command.omega, next.x, next.y, next.phi]) {
+                let quantity = if row.command.is_finite() { "pose" } else { "command" };
+                return Err(SimError::NonFinite { robot: offset + i + 1, quantity, t });
             }
             let blocked =
                 wall.is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
@@ -732,8 +778,15 @@ impl Formation {
             if let Some(c) = &mut self.coverage {
                 c.sweep(i, row.pose, next);
             }
+            let moved = next.position() - row.pose.position();
+            // (A comparison rather than `f64::max`: the positions are finite, so no NaN.)
+            let move_sq = moved.dot(moved);
+            if move_sq > longest_move_sq {
+                longest_move_sq = move_sq;
+            }
             self.rows[i].pose = next;
         }
+        self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, longest_move_sq));
         if let Some(c) = &mut self.coverage {
             c.end_period(t + dt);
         }
@@ -747,10 +800,17 @@ impl Formation {
 
     /// Counts robot–robot contacts (discs overlapping) as they begin; bodies are not pushed apart.
     fn robot_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
-        let max_reach = 2.0 * self.radii.iter().copied().fold(0.0, f64::max);
-        let sweep = sort_along_wider_axis(&mut self.sweep, &self.rows);
+        let max_reach = self.max_contact_reach;
         let now = &mut self.sweep_contacts;
         now.clear();
+        // Robots surely farther apart than any two radii: no contacts, and nothing to sweep.
+        let apart = self.pair_floor.is_some_and(|floor| surely_farther(floor, max_reach));
+        let sweep: &[SweepEntry] = if apart {
+            &[]
+        } else {
+            self.sweep_current = true;
+            sort_along_wider_axis(&mut self.sweep, &self.rows)
+        };
         for (k, a) in sweep.iter().enumerate() {
             for b in &sweep[k + 1..] {
                 if b.key - a.key > max_reach {
@@ -810,18 +870,20 @@ impl Formation {
 
     /// Robot `i`'s command through its wheels; `rows[i].command` still holds last period's.
     fn apply_limits(&mut self, i: usize, command: Command) -> Command {
-        match &self.drive {
-            Some(d) => {
-                let (c, saturated) = d.limit(self.rows[i].command, command, self.scenario.dt);
-                self.metrics.saturation_events += u64::from(saturated);
-                self.saturated[i].1 = saturated;
-                c
-            }
-            None => command,
-        }
+        let previous = self.rows[i].command;
+        limited(
+            self.drive.as_ref(),
+            previous,
+            command,
+            self.scenario.dt,
+            &mut self.metrics,
+            &mut self.saturated[i].1,
+        )
     }
 
-    /// Ground-truth errors of this period (before the move), into `self.errors` and the metrics.
+    /// The rest of the ground truth of this period (before the move): the leader's wall error and
+    /// the distances, into `self.errors` and the metrics (the followers' errors are found in
+    /// their loop).
     fn ground_truth(&mut self, wall: Option<&Wall>, t: f64) {
         self.wall_clearances(wall);
         let wall_err = match (&self.leader, self.wall_distances.first()) {
@@ -834,18 +896,21 @@ impl Formation {
         if let Some(e) = wall_err {
             self.metrics.add_wall_error(t, e);
         }
-        for (k, (law, truth)) in self.laws.iter().zip(&self.link_truth).enumerate() {
-            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
-            self.errors[k + 1] = ErrorRow {
-                d_err: Some(e.d_err),
-                beta_err: Some(e.beta_err),
-                gamma: Some(e.gamma),
-                wall_err: None,
+        // Only a distance below the run's minimum so far can change the metrics: where every
+        // pair is surely farther apart, the minimum stays what it is.
+        let unchanged = self
+            .pair_floor
+            .zip(self.metrics.min_robot_distance())
+            .is_some_and(|(floor, least)| surely_farther(floor, least));
+        if self.rows.len() >= 2 && !unchanged {
+            let sweep = if self.sweep_current {
+                &self.sweep
+            } else {
+                sort_along_wider_axis(&mut self.sweep, &self.rows)
             };
-            self.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
-        }
-        if let Some(d) = min_pairwise_distance(&self.rows, &mut self.sweep) {
-            self.metrics.add_robot_distance(d);
+            let least = min_pairwise_distance(sweep);
+            self.pair_floor = Some(least * (1.0 - DISTANCE_SLACK));
+            self.metrics.add_robot_distance(least);
         }
     }
 
@@ -896,6 +961,38 @@ impl Formation {
             c.finish(self.time(), m.leader.path_length, ideal)
         });
         m
+    }
+}
+
+/// True when every one of `values` is finite, by one comparison: `x − x` is exactly 0 for a
+/// finite `x` and NaN for an infinite or NaN one, and a sum of zeros is 0 while a NaN stays NaN.
+fn all_finite<const N: usize>(values: [f64; N]) -> bool {
+    values.iter().fold(0.0, |sum, &x| sum + (x - x)) == 0.0
+}
+
+/// Whether robot `robot` (1-based) has a fault of `kind` at time `t`, among `faults`.
+fn faulty(faults: &[Fault], robot: usize, kind: FaultKind, t: f64) -> bool {
+    faults.iter().any(|f| f.robot == robot && f.kind == kind && f.t <= t)
+}
+
+/// `command` through the wheels `drive` (none: as it is), from last period's `previous`;
+/// a saturation is counted in `metrics` and flagged in `saturated` (this period's flag).
+fn limited(
+    drive: Option<&DiffDrive>,
+    previous: Command,
+    command: Command,
+    dt: f64,
+    metrics: &mut MetricsAccumulator,
+    saturated: &mut bool,
+) -> Command {
+    match drive {
+        Some(d) => {
+            let (c, now) = d.limit(previous, command, dt);
+            metrics.saturation_events += u64::from(now);
+            *saturated = now;
+            c
+        }
+        None => command,
     }
 }
 
@@ -1023,9 +1120,18 @@ fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) 
     }
     let (mut lo, mut hi) =
         (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+    // Comparisons rather than `f64::min` and `max` (cheaper: one instruction each): the same
+    // bounds but for the sign of a zero, which the differences below do not see (x − (±0)
+    // differ only in a zero's sign, and the comparison ignores it); both skip a NaN.
+    let pick = |keep: bool, new: f64, old: f64| if keep { new } else { old };
     for r in rows {
-        (lo.x, lo.y, hi.x, hi.y) =
-            (lo.x.min(r.pose.x), lo.y.min(r.pose.y), hi.x.max(r.pose.x), hi.y.max(r.pose.y));
+        let (x, y) = (r.pose.x, r.pose.y);
+        (lo.x, lo.y, hi.x, hi.y) = (
+            pick(x < lo.x, x, lo.x),
+            pick(y < lo.y, y, lo.y),
+            pick(x > hi.x, x, hi.x),
+            pick(y > hi.y, y, hi.y),
+        );
     }
     let along_y = hi.y - lo.y > hi.x - lo.x;
     for e in sweep.iter_mut() {
@@ -1042,11 +1148,23 @@ fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) 
 /// sorts under one total order, and an insertion step only swaps neighbours strictly out of
 /// order (never equal keys), so the result is the one `sort_by` gives: the same bytes.
 fn sort_kept_order(sweep: &mut [SweepEntry]) {
+    // `total_cmp(a, b) == Greater`, deciding the usual case (keys that compare, and differ) by
+    // one comparison: there the total order is the numeric one; equal keys (±0 among them) and
+    // NaN are left to `total_cmp`.
+    let greater = |a: f64, b: f64| {
+        if a < b {
+            false
+        } else if a > b {
+            true
+        } else {
+            a.total_cmp(&b) == core::cmp::Ordering::Greater
+        }
+    };
     let budget = 8 * sweep.len() + 64;
     let mut moves = 0;
     for i in 1..sweep.len() {
         let mut j = i;
-        while j > 0 && sweep[j - 1].key.total_cmp(&sweep[j].key) == core::cmp::Ordering::Greater {
+        while j > 0 && greater(sweep[j - 1].key, sweep[j].key) {
             sweep.swap(j - 1, j);
             j -= 1;
             moves += 1;
@@ -1058,14 +1176,13 @@ fn sort_kept_order(sweep: &mut [SweepEntry]) {
     }
 }
 
-/// Smallest distance between two robots' centres: sweep along the wider axis, pruning pairs farther apart on it
-/// than the best so far (exact; O(n log n) for spread-out formations). `sweep` is the sweep's
-/// (see [`sort_along_wider_axis`]).
-fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Option<f64> {
-    if rows.len() < 2 {
-        return None;
-    }
-    let sweep = sort_along_wider_axis(sweep, rows);
+/// The smallest distance between two robots' centres (`hypot` of their difference), exactly:
+/// a sweep along the wider axis (`sweep`, from [`sort_along_wider_axis`]) prunes the pairs
+/// farther apart on it than the best so far (a pair `gap` apart on the axis is at least `gap`
+/// apart, and a faithfully rounded `hypot` is at least its larger component, a float below the
+/// true length; [`clearly_farther`] never rejects a pair closer than the best). O(n log n) for
+/// spread-out formations; infinite for fewer than two robots.
+fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
     let mut best = f64::INFINITY;
     for (k, a) in sweep.iter().enumerate() {
         for b in &sweep[k + 1..] {
@@ -1078,7 +1195,32 @@ fn min_pairwise_distance(rows: &[RobotRow], sweep: &mut Vec<SweepEntry>) -> Opti
             }
         }
     }
-    Some(best)
+    best
+}
+
+/// Relative slack between a computed distance between two robots and the true distance between
+/// their float positions, and on the other roundings of [`pair_floor_after`]: far above the
+/// error of a faithful `hypot` (an ulp, 2.2e-16) of a difference rounded once per component
+/// (half an ulp each), far below any distance the metrics report.
+const DISTANCE_SLACK: f64 = 1e-13;
+
+/// True when every two robots whose true distance is at least `floor` ([`Formation`]'s
+/// `pair_floor`) have a computed distance (a faithful `hypot` of their difference: std's in
+/// [`min_pairwise_distance`], libm's in the contacts) greater than `distance`: neither sweep
+/// can then find a pair at or below it.
+fn surely_farther(floor: f64, distance: f64) -> bool {
+    floor * (1.0 - 2.0 * DISTANCE_SLACK) > distance
+}
+
+/// The bound on the robots' distances after a move in which none went farther than
+/// `√longest_move_sq` (the squared length of its computed displacement), from the bound `floor`
+/// before it: two robots' distance changes by at most the sum of their moves (the triangle
+/// inequality), here taken at twice the longest; the slack covers the rounding of the
+/// displacements, of the root and of this difference. Negative: no bound worth the name
+/// (every test against it fails).
+fn pair_floor_after(floor: f64, longest_move_sq: f64) -> f64 {
+    let longest = longest_move_sq.sqrt() * (1.0 + DISTANCE_SLACK);
+    (floor - 2.0 * longest) - DISTANCE_SLACK * floor.abs()
 }
 
 /// True when `|delta| > distance` for certain, judged on the squared length without a square
@@ -1147,6 +1289,21 @@ mod tests {
         }
     }
 
+    /// The one-comparison test is `is_finite` of each value, with every kind of value in every
+    /// place.
+    #[test]
+    fn all_finite_is_every_is_finite() {
+        let kinds = [0.0, -0.0, 1.5, -3e300, f64::MAX, 5e-324, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        for a in kinds {
+            for b in kinds {
+                for c in kinds {
+                    let values = [a, 1.0, b, -2.0, c];
+                    assert_eq!(all_finite(values), values.iter().all(|v| v.is_finite()), "{values:?}");
+                }
+            }
+        }
+    }
+
     fn robot_order(sweep: &[SweepEntry]) -> Vec<usize> {
         sweep.iter().map(|e| e.robot).collect()
     }
@@ -1205,6 +1362,80 @@ mod tests {
                     want.sort_unstable();
                     prop_assert_eq!(got, want);
                 }
+            }
+        }
+    }
+
+    proptest! {
+        /// The sweep's minimum is the minimum of every pair's `hypot` bit for bit, with robots on
+        /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread; and the
+        /// bound it leaves, carried through moves, stays below every pair's computed distance
+        /// (std's and libm's `hypot`) after them.
+        #[test]
+        fn min_pairwise_distance_and_its_floor_hold_over_all_pairs(
+            points in proptest::collection::vec((-20i32..20, -6i32..6), 2..30),
+            scale in proptest::sample::select(vec![0.5, 0.37, 1.0, 1e4 + 0.3]),
+            jitter in proptest::collection::vec((-1e-3..1e-3f64, -1e-3..1e-3f64), 30),
+            jittered in proptest::bool::ANY,
+            moves in proptest::collection::vec(proptest::collection::vec((-0.05..0.05f64, -0.05..0.05f64), 30), 0..4),
+        ) {
+            let mut rows: Vec<RobotRow> = points
+                .iter()
+                .zip(&jitter)
+                .map(|(&(x, y), &(dx, dy))| {
+                    let (dx, dy) = if jittered { (dx, dy) } else { (0.0, 0.0) };
+                    let pose = Pose::new(f64::from(x) * scale + dx, f64::from(y) * scale + dy, 0.0);
+                    RobotRow { pose, command: Command::STOP }
+                })
+                .collect();
+            let every_pair = |rows: &[RobotRow], distance: &dyn Fn(Vec2) -> f64| {
+                let mut least = f64::INFINITY;
+                for (i, a) in rows.iter().enumerate() {
+                    for b in &rows[i + 1..] {
+                        least = least.min(distance(b.pose.position() - a.pose.position()));
+                    }
+                }
+                least
+            };
+            let (std_hypot, libm_hypot) = (|d: Vec2| d.x.hypot(d.y), |d: Vec2| d.norm());
+            let exact = every_pair(&rows, &std_hypot);
+            let mut sweep = Vec::new();
+            let least = min_pairwise_distance(sort_along_wider_axis(&mut sweep, &rows));
+            prop_assert_eq!(least.to_bits(), exact.to_bits());
+            let mut floor = least * (1.0 - DISTANCE_SLACK);
+            for step in &moves {
+                let mut longest_move_sq = 0.0_f64;
+                for (r, &(dx, dy)) in rows.iter_mut().zip(step) {
+                    let next = Pose::new(r.pose.x + dx, r.pose.y + dy, 0.0);
+                    let moved = next.position() - r.pose.position();
+                    longest_move_sq = longest_move_sq.max(moved.dot(moved));
+                    r.pose = next;
+                }
+                floor = pair_floor_after(floor, longest_move_sq);
+                let (std_least, libm_least) = (every_pair(&rows, &std_hypot), every_pair(&rows, &libm_hypot));
+                prop_assert!(!surely_farther(floor, std_least), "floor {} against {}", floor, std_least);
+                prop_assert!(!surely_farther(floor, libm_least), "floor {} against {}", floor, libm_least);
+            }
+        }
+    }
+
+    /// Two robots heading straight at each other, each by the longest move: the bound after it
+    /// is the new distance less the slack, so it is sound and tight (at 1e-11 relative), at
+    /// distances from 1e-3 to 1e4 and positions up to 1e6.
+    #[test]
+    fn pair_floor_after_a_head_on_move_is_tight() {
+        for (x, d, step) in
+            [(0.0, 2.0, 0.019), (1e6, 2.0, 0.019), (-3e3, 1e4, 7.0), (5.0, 1e-3, 1e-4), (0.1, 0.3, 0.1)]
+        {
+            let (a, b) = (Vec2::new(x, 1.0), Vec2::new(x + d, 1.0));
+            let (a2, b2) = (Vec2::new(x + step, 1.0), Vec2::new(x + d - step, 1.0));
+            let least = (b - a).x.hypot((b - a).y);
+            let moved = a2 - a;
+            let floor = pair_floor_after(least * (1.0 - DISTANCE_SLACK), moved.dot(moved));
+            let now = b2 - a2;
+            for distance in [now.x.hypot(now.y), now.norm()] {
+                assert!(!surely_farther(floor, distance), "{x} {d} {step}");
+                assert!(surely_farther(floor, distance * (1.0 - 1e-11)), "{x} {d} {step}");
             }
         }
     }
