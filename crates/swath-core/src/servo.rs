@@ -602,8 +602,11 @@ fn law_with_heading(
     let dphi = wrap_angle(to.angle() - pose.phi);
     let theta_r = tangent.angle();
     let ds = v_t / tangent.norm();
-    let v = p.gain * (rho * libm::cos(dphi) - ell) + v_t * libm::cos(theta_r - pose.phi);
-    let omega = p.gain * rho / ell * libm::sin(dphi) + v_t / ell * libm::sin(theta_r - pose.phi);
+    // `(cos, sin)` of each angle by one `sincos`: the bits of `cos` and `sin` apart
+    // (`Vec2::from_angle`).
+    let (toward, along) = (Vec2::from_angle(dphi), Vec2::from_angle(theta_r - pose.phi));
+    let v = p.gain * (rho * toward.x - ell) + v_t * along.x;
+    let omega = p.gain * rho / ell * toward.y + v_t / ell * along.y;
     (Command::new(v, omega), ds)
 }
 

@@ -870,7 +870,7 @@ impl Formation {
             let bound = if i == 0 && servo_leader {
                 None
             } else {
-                self.wall_anchors[i].map(|(at, d)| d - (p - at).norm() - WALL_BOUND_SLACK)
+                self.wall_anchors[i].map(|(at, d)| d - Self::moved_at_most(p - at) - WALL_BOUND_SLACK)
             };
             let floor = self.metrics.min_wall_distance();
             let bound_suffices = bound.zip(floor).is_some_and(|(bound, floor)| bound >= floor);
@@ -885,6 +885,17 @@ impl Formation {
             };
             self.wall_distances.push(clearance);
         }
+    }
+
+    /// An upper bound on `|v|` (length unit) for the bound of [`Formation::wall_clearances`],
+    /// without `hypot`: `√(v·v)` is within a few ulps of `|v|` (its three roundings are
+    /// relative, at most 2⁻⁵³ each), enlarged by 2⁻⁵⁰ of itself to cover them. Where a square
+    /// underflows the root may fall short of `|v|` by at most 2⁻⁵¹¹ (below 10⁻¹⁵³), which
+    /// [`WALL_BOUND_SLACK`] covers; where one overflows it is ∞, and the bound −∞ asks for the
+    /// exact distance. Any lower bound on the distance keeps the metrics exact (they only
+    /// compare it with the minimum), and so does the collision check (`blocks`).
+    fn moved_at_most(v: Vec2) -> f64 {
+        libm::sqrt(v.dot(v)) * (1.0 + f64::EPSILON / 4.0)
     }
 
     /// Metrics so far.
@@ -1143,6 +1154,30 @@ mod tests {
                     blocks(&wall, from, to, radius, clearance),
                     blocks_with_length(&wall, from, to, radius, clearance)
                 );
+            }
+        }
+    }
+
+    proptest! {
+        /// The root-free bound of `wall_clearances` is at least `hypot`'s length, less
+        /// `WALL_BOUND_SLACK` where a square underflows: components from subnormal to huge, of
+        /// either sign, one of them zero or not.
+        #[test]
+        fn moved_at_most_bounds_the_length(
+            v in (-1.0f64..1.0, -1.0f64..1.0),
+            exponents in (-1074i32..1000, -1074i32..1000),
+            zero in proptest::sample::select(vec![None, Some(0), Some(1)]),
+        ) {
+            let mut v = Vec2::new(libm::ldexp(v.0, exponents.0), libm::ldexp(v.1, exponents.1));
+            match zero {
+                Some(0) => v.x = 0.0,
+                Some(_) => v.y = 0.0,
+                None => {}
+            }
+            let bound = Formation::moved_at_most(v);
+            prop_assert!(bound >= v.norm() - WALL_BOUND_SLACK, "{:?}: {} < {}", v, bound, v.norm());
+            if v.x.abs().max(v.y.abs()) > 1e-150 {
+                prop_assert!(bound >= v.norm(), "{:?}: {} < {}", v, bound, v.norm());
             }
         }
     }

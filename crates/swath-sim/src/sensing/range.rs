@@ -658,6 +658,12 @@ pub struct RangeRing {
     near: NearScratch,
     /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
     discs: Vec<DiscFromOrigin>,
+    /// [`RangeRing::reach`], fixed with the sensors: computed once.
+    reach: f64,
+    /// The longest range of the sensors, length unit (0 without): fixed, computed once.
+    max_range: f64,
+    /// [`RangeRing::detects_robots`], fixed with the sensors: computed once.
+    detects_robots: bool,
 }
 
 impl RangeRing {
@@ -683,6 +689,9 @@ impl RangeRing {
         }
         let axes = spec.mounts.iter().map(|m| (libm::cos(m.angle), libm::sin(m.angle))).collect();
         let centred = spec.mounts.iter().all(|m| m.position == Vec2::ZERO);
+        let reach = sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max);
+        let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
+        let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
         RangeRing {
             readings: vec![None; sensors.len()],
             sensors,
@@ -693,6 +702,9 @@ impl RangeRing {
             centred,
             near: NearScratch::default(),
             discs: Vec::new(),
+            reach,
+            max_range,
+            detects_robots,
         }
     }
 
@@ -705,12 +717,12 @@ impl RangeRing {
     /// plus the offset of that sensor's mount from the centre (the largest over the sensors; 0
     /// for a ring without sensors). Nothing farther can change a reading.
     pub fn reach(&self) -> f64 {
-        self.sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max)
+        self.reach
     }
 
     /// Whether the ring's rays see robots' bodies ([`RangeParams::detect_robots`]).
     pub fn detects_robots(&self) -> bool {
-        self.sensors.iter().any(|s| s.params.detect_robots)
+        self.detects_robots
     }
 
     /// Measures every sensor for a robot at `pose` (world frame) and keeps the readings, which
@@ -723,9 +735,9 @@ impl RangeRing {
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
         let prepared = if self.centred {
             let centre = pose.position();
-            let range = self.sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
+            let range = self.max_range;
             let (mut discs, mut max_disc_radius) = (None, 0.0);
-            if self.detects_robots() {
+            if self.detects_robots {
                 let seen = world.bodies.iter().enumerate().filter(|&(i, _)| Some(i) != world.skip);
                 self.discs.clear();
                 self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
