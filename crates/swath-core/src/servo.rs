@@ -284,9 +284,9 @@ impl WallServo {
                 self.points.push(frame_pose.position() + to_frame.apply(body));
             }
         }
-        let moved = (input.odometry.position() - self.last_odometry.position()).norm();
-        self.last_odometry = input.odometry;
+        let last_odometry = core::mem::replace(&mut self.last_odometry, input.odometry);
         if input.returns.is_empty() {
+            let moved = (input.odometry.position() - last_odometry.position()).norm();
             self.since_contact += if moved.is_finite() { moved } else { 0.0 };
         } else {
             self.last_contact = self.t;
@@ -460,7 +460,7 @@ impl WallServo {
 
     fn record_track(&mut self, position: Vec2) {
         let spacing = TRACK_SPACING * self.params.lookahead;
-        if self.track.back().is_none_or(|last| (position - *last).norm() >= spacing) {
+        if self.track.back().is_none_or(|last| at_least(position - *last, spacing)) {
             if self.track.len() == TRACK_CAPACITY {
                 self.track.pop_front();
             }
@@ -568,6 +568,18 @@ impl WallServo {
     }
 }
 
+/// `v.norm() >= length`, without the `hypot` where `2(|v.x| + |v.y|) < length`: `|v|` is at
+/// most `|v.x| + |v.y|`, whose computed sum is within half an ulp of it, and `hypot` is within
+/// an ulp of `|v|` (for subnormal sums too, an ulp being then the absolute `2⁻¹⁰⁷⁴`), so the
+/// computed length is at most twice the computed sum, and below `length`. Otherwise (NaN
+/// components included) it is the `hypot` comparison itself.
+fn at_least(v: Vec2, length: f64) -> bool {
+    if 2.0 * (libm::fabs(v.x) + libm::fabs(v.y)) < length {
+        return false;
+    }
+    v.norm() >= length
+}
+
 /// The path-following law of the paper's eq. (13), with the `v_0/ℓ` of its ω line corrected to
 /// `v_T/ℓ` (the derivation gives the same feed-forward in both lines):
 ///
@@ -661,6 +673,30 @@ mod tests {
         let xl_dot = (xl(next) - xl(pose)) * (1.0 / h);
         let want = (target - xl(pose)) * p.gain + tangent * ds;
         assert!((xl_dot - want).norm() < 1e-5, "{xl_dot:?} vs {want:?}");
+    }
+
+    proptest::proptest! {
+        /// `at_least` is the `hypot` comparison: components from subnormal to huge, lengths
+        /// around the vector's own, NaN and infinite ones too.
+        #[test]
+        fn at_least_is_the_hypot_comparison(
+            v in (-1.0f64..1.0, -1.0f64..1.0),
+            exponent in -1074i32..1000,
+            ratio in proptest::sample::select(alloc::vec![
+                0.0, 0.5, 0.999_999_999, 1.0, 1.000_000_001, 1.4, 1.5, 2.0, 2.000_000_001, 3.0,
+            ]),
+            odd in proptest::sample::select(alloc::vec![None, Some(f64::NAN), Some(f64::INFINITY)]),
+        ) {
+            let mut v = Vec2::new(libm::ldexp(v.0, exponent), libm::ldexp(v.1, exponent));
+            let sum = libm::fabs(v.x) + libm::fabs(v.y);
+            for length in [v.norm() * ratio, sum * ratio, libm::ldexp(ratio, exponent), 2.0 * sum] {
+                proptest::prop_assert_eq!(at_least(v, length), v.norm() >= length, "{:?} {}", v, length);
+            }
+            if let Some(x) = odd {
+                v.x = x;
+                proptest::prop_assert_eq!(at_least(v, 1.0), v.norm() >= 1.0);
+            }
+        }
     }
 
     /// Drive the servo along the straight wall y = 0 (on the left), ideal sensors, exact motion.

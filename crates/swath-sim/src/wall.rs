@@ -27,7 +27,7 @@ use core::f64::consts::TAU;
 use swath_core::math::Vec2;
 
 use chain::{Chain, NearSegment, side_margin};
-use conic::Conic;
+use conic::{Conic, ConicFrom};
 use sine::SineWall;
 
 /// Largest magnitude allowed for any coordinate or length of a wall, in length units.
@@ -228,6 +228,8 @@ pub struct NearScratch {
 pub struct NearWall<'a> {
     wall: &'a Wall,
     patch: Option<Patch<'a>>,
+    /// An ellipse seen from the point (a finite one, not [`beyond_far`] of it).
+    conic: Option<ConicFrom<'a>>,
 }
 
 /// A polyline's segments near a point, for rays from it.
@@ -247,7 +249,7 @@ struct Patch<'a> {
 impl<'a> From<&'a Wall> for NearWall<'a> {
     /// The whole wall: every ray takes [`Wall::cast_ray_toward`].
     fn from(wall: &'a Wall) -> NearWall<'a> {
-        NearWall { wall, patch: None }
+        NearWall { wall, patch: None, conic: None }
     }
 }
 
@@ -258,7 +260,19 @@ impl NearWall<'_> {
     /// the full cast; where the answer would depend on parry's traversal order (the nearest hit
     /// outside its own box, by rounding), it takes the full cast (`Chain::cast_ray_among` says
     /// why this is exact).
+    ///
+    /// An ellipse seen from the point takes its rays from there without the origin's part of
+    /// the cast (`Conic::seen_from`): where the origin has the point's bits, `cast_ray_with`
+    /// would find it finite and not far (as `near` did), and go on to `Conic::cast_ray`, which
+    /// is `seen_from(origin).cast_ray(dir, max_range)`.
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
+        if let Some(conic) = &self.conic
+            && same_bits(origin, conic.origin())
+            && dir.is_finite()
+            && !(max_range.is_nan() || max_range < 0.0)
+        {
+            return conic.cast_ray(dir, max_range);
+        }
         self.wall.cast_ray_with(self.patch.as_ref(), origin, dir, max_range)
     }
 
@@ -280,6 +294,12 @@ fn beyond_far(v: Vec2) -> bool {
         return false;
     }
     v.norm() > FAR
+}
+
+/// Whether `a` and `b` have the same bits (so that every operation on them gives the same bits:
+/// unlike `==`, which has `0.0 == -0.0`).
+fn same_bits(a: Vec2, b: Vec2) -> bool {
+    a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits()
 }
 
 /// Centre and radius of a circle enclosing a validated shape.
@@ -519,7 +539,11 @@ impl Wall {
         let chain = match &self.geometry {
             Geometry::Chain(c) => c,
             Geometry::Sine(s) => s.chain(),
-            // Closed forms (conics) and the nearest part (composites): the full cast.
+            // An ellipse seen from a finite point not far from it: its rays skip the origin's
+            // part of the cast. Composites: the full cast (the nearest part).
+            Geometry::Conic(c) if centre.is_finite() && !beyond_far(self.bound_center - centre) => {
+                return NearWall { wall: self, patch: None, conic: Some(c.seen_from(centre)) };
+            }
             Geometry::Conic(_) | Geometry::Composite(_) => return NearWall::from(self),
         };
         // Only a finite, bounded query near the wall: otherwise every ray takes the full cast.
@@ -532,7 +556,7 @@ impl Wall {
             let margin = side_margin(&scratch.segments, centre, c.snap());
             Patch { chain: c, centre, max_range, segments: &scratch.segments, side_margin: margin }
         });
-        NearWall { wall: self, patch }
+        NearWall { wall: self, patch, conic: None }
     }
 
     fn cast_ray_with(
@@ -1369,6 +1393,50 @@ mod tests {
             angles.extend(points.iter().filter(|p| **p != o).map(|p| (*p - o).angle()));
             angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
             near_matches_cast_ray(&w, o, reach, &angles, &[reach, 0.5 * reach, 0.0]);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Ellipses and circles seen from a point (inside, outside, on the curve, at the centre,
+        /// ±0 coordinates, far beyond `FAR`): `Wall::near` gives `cast_ray`'s bits, for rays of
+        /// every range (0, NaN, negative, ∞ too), and rays from another origin, or along a
+        /// non-finite direction, take the full cast.
+        #[test]
+        fn near_ellipse_rays_are_cast_ray_bit_for_bit(
+            centre in (-5.0..5.0f64, -5.0..5.0f64),
+            semi in (0.5..4.0f64, 0.5..4.0f64),
+            circle in any::<bool>(),
+            origin in (-10.0..10.0f64, -10.0..10.0f64),
+            on in 0usize..5,
+            angles in proptest::collection::vec(-PI..PI, 1..10),
+        ) {
+            let (a, b) = (semi.0, if circle { semi.0 } else { semi.1 });
+            let (cx, cy) = if on == 3 { (0.0, 0.0) } else { centre };
+            let w = ellipse(cx, cy, a, b);
+            let o = match on {
+                0 => Vec2::new(origin.0, origin.1),
+                1 => Vec2::new(cx + a * libm::cos(origin.0), cy + b * libm::sin(origin.0)),
+                2 => Vec2::new(cx, cy),
+                3 => Vec2::new(-0.0, if origin.1 > 0.0 { 0.0 } else { -0.0 }),
+                _ => Vec2::new(origin.0 * 1e15, origin.1 * 1e15),
+            };
+            let mut angles = angles;
+            angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+            let ranges = [0.0, 0.5, 3.0, 100.0, f64::INFINITY, f64::NAN, -1.0];
+            near_matches_cast_ray(&w, o, 100.0, &angles, &ranges);
+            let mut scratch = NearScratch::default();
+            let near = w.near(o, 100.0, &mut scratch);
+            let other = Vec2::new(o.x + 0.25, o.y);
+            for &angle in &angles {
+                let dir = Vec2::from_angle(angle);
+                let bits = |t: Option<f64>| t.map(f64::to_bits);
+                prop_assert_eq!(bits(near.cast_ray_toward(other, dir, 3.0)), bits(w.cast_ray(other, angle, 3.0)));
+                for bad in [Vec2::new(f64::NAN, 0.0), Vec2::new(dir.x, f64::INFINITY)] {
+                    prop_assert_eq!(near.cast_ray_toward(o, bad, 3.0), w.cast_ray_toward(o, bad, 3.0));
+                }
+            }
         }
     }
 

@@ -52,30 +52,15 @@ impl Conic {
     /// `q = −(B + sign(B)·√(B² − AC))`, roots `q/A` and `C/q`.
     /// A root in `[−snap, snap]` means the origin is on the wall: it counts as 0.
     pub(super) fn cast_ray(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
+        self.seen_from(origin).cast_ray(dir, max_range)
+    }
+
+    /// The part of [`Conic::cast_ray`] from `origin` that does not depend on the direction:
+    /// `o'` and `C`, for several rays from one point (a ring's).
+    pub(super) fn seen_from(&self, origin: Vec2) -> ConicFrom<'_> {
         let (a, b) = (self.semi.x, self.semi.y);
         let o = Vec2::new((origin.x - self.center.x) / a, (origin.y - self.center.y) / b);
-        let d = Vec2::new(dir.x / a, dir.y / b);
-        let qa = d.dot(d);
-        let qb = o.dot(d);
-        let qc = o.dot(o) - 1.0;
-        let disc = qb * qb - qa * qc;
-        if disc.is_nan() || disc < 0.0 || qa.is_nan() || qa <= 0.0 {
-            return None;
-        }
-        let q = -(qb + disc.sqrt().copysign(qb));
-        let r1 = q / qa;
-        // q = 0 only when B = 0 and B² = AC, i.e. C = 0: a tangent ray from a point on the wall.
-        let r2 = if q != 0.0 { qc / q } else { r1 };
-        let (near, far) = if r1 <= r2 { (r1, r2) } else { (r2, r1) };
-        let t = if near >= -self.snap {
-            near
-        } else if far >= -self.snap {
-            far
-        } else {
-            return None;
-        };
-        let t = if t <= self.snap { 0.0 } else { t };
-        (t.is_finite() && t <= max_range).then_some(t)
+        ConicFrom { conic: self, origin, o, qc: o.dot(o) - 1.0 }
     }
 
     /// Closest point on the curve and its parameter `t` (radians, in (−π, π]).
@@ -131,6 +116,54 @@ impl Conic {
         let (x0, x1) = (x0.copysign(y0), x1.copysign(y1));
         let local = if swap { Vec2::new(x1, x0) } else { Vec2::new(x0, x1) };
         (self.center + local, Some(Vec2::new(local.x / self.semi.x, local.y / self.semi.y)))
+    }
+}
+
+/// An ellipse seen from a ray origin ([`Conic::seen_from`]): casts from there in any direction.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ConicFrom<'a> {
+    conic: &'a Conic,
+    /// The rays' origin, world frame, length units.
+    origin: Vec2,
+    /// `o'`, the origin in the frame where the ellipse is the unit circle.
+    o: Vec2,
+    /// `C = |o'|² − 1`.
+    qc: f64,
+}
+
+impl ConicFrom<'_> {
+    /// The rays' origin, world frame, length units.
+    pub(super) fn origin(&self) -> Vec2 {
+        self.origin
+    }
+
+    /// [`Conic::cast_ray`] from the origin along `dir` (a unit vector), `0 ≤ t ≤ max_range`:
+    /// the same operations on the same values.
+    pub(super) fn cast_ray(&self, dir: Vec2, max_range: f64) -> Option<f64> {
+        let c = self.conic;
+        let (a, b) = (c.semi.x, c.semi.y);
+        let d = Vec2::new(dir.x / a, dir.y / b);
+        let qa = d.dot(d);
+        let qb = self.o.dot(d);
+        let qc = self.qc;
+        let disc = qb * qb - qa * qc;
+        if disc.is_nan() || disc < 0.0 || qa.is_nan() || qa <= 0.0 {
+            return None;
+        }
+        let q = -(qb + disc.sqrt().copysign(qb));
+        let r1 = q / qa;
+        // q = 0 only when B = 0 and B² = AC, i.e. C = 0: a tangent ray from a point on the wall.
+        let r2 = if q != 0.0 { qc / q } else { r1 };
+        let (near, far) = if r1 <= r2 { (r1, r2) } else { (r2, r1) };
+        let t = if near >= -c.snap {
+            near
+        } else if far >= -c.snap {
+            far
+        } else {
+            return None;
+        };
+        let t = if t <= c.snap { 0.0 } else { t };
+        (t.is_finite() && t <= max_range).then_some(t)
     }
 }
 
