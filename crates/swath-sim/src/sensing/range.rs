@@ -541,6 +541,8 @@ impl RangeFinder {
     }
 
     /// [`RangeFinder::true_distance`] with `world` as `prepared` holds it (the same bits).
+    /// Inlined into a ring's loop: its calls are most of a ray's cost besides the cast.
+    #[inline(always)]
     fn true_distance_near(&self, world: &RayWorld<'_>, prepared: &Prepared<'_>, pose: Pose) -> Option<f64> {
         let p = &self.params;
         let origin = if self.mount.position == Vec2::ZERO {
@@ -568,6 +570,7 @@ impl RangeFinder {
     }
 
     /// [`RangeFinder::measure`] with `world` as `prepared` holds it (the same bits).
+    #[inline(always)]
     fn measure_near(
         &self,
         world: &RayWorld<'_>,
