@@ -87,18 +87,17 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Cent
     // coordinate makes its sum non-finite (∞ and NaN absorb every finite term, and ∞ − ∞ is
     // NaN), so finite sums clear every point; non-finite sums may also come from finite points
     // overflowing, so then each is checked. std's `sum` folds from −0.0 in the same order, so the
-    // mean has the bits of `map(|p| p.x).sum()`.
+    // mean has the bits of `map(|p| p.x).sum()`. The least and greatest x are kept where a
+    // point's x ties them (one `minsd` and one `maxsd` each, without a copy): that changes which
+    // of +0 and −0 is kept, which the scale's `fabs` below does not see, and a NaN x (then kept)
+    // makes the sums NaN, so the fit is refused before they are used.
     let (mut sum_x, mut sum_y) = (-0.0, -0.0);
     let (mut least_x, mut greatest_x) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in points.clone() {
         sum_x += p.x;
         sum_y += p.y;
-        if p.x < least_x {
-            least_x = p.x;
-        }
-        if p.x > greatest_x {
-            greatest_x = p.x;
-        }
+        least_x = if least_x < p.x { least_x } else { p.x };
+        greatest_x = if greatest_x > p.x { greatest_x } else { p.x };
     }
     if !(sum_x.is_finite() && sum_y.is_finite()) && points.clone().any(|p| !p.is_finite()) {
         return Err(FitError::NonFinite);
@@ -123,7 +122,11 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Cent
     // built as u, u·u, (u·u)·u, ((u·u)·u)·u and summed point by point in order; Σ u⁰ is n
     // (exact) and Σ y u⁰ is Σ y.
     // Σ y² is only for the residual bound; it is summed beside the rest and changes none of it.
-    let (mut pow, mut rhs, mut sum_y2) = ([n as f64, 0.0, 0.0, 0.0, 0.0], [0.0f64; 3], 0.0);
+    // Σ y is `sum_y + 0.0`: the first pass added the same terms in the same order, from −0.0
+    // instead of +0.0, and the two folds agree from the first nonzero term on (`±0 + t = t`);
+    // while every term is a zero, the fold from +0.0 is +0.0 and the other ±0, which `+ 0.0`
+    // makes +0.0 (leaving every other value as it is).
+    let (mut pow, mut rhs, mut sum_y2) = ([n as f64, 0.0, 0.0, 0.0, 0.0], [sum_y + 0.0, 0.0, 0.0], 0.0);
     for p in points {
         let u = (p.x - mean) / scale;
         let u2 = u * u;
@@ -132,7 +135,6 @@ fn fit_quadratic_iter(points: impl Iterator<Item = Vec2> + Clone) -> Result<Cent
         pow[2] += u2;
         pow[3] += u3;
         pow[4] += u3 * u;
-        rhs[0] += p.y;
         rhs[1] += p.y * u;
         rhs[2] += p.y * u2;
         sum_y2 += p.y * p.y;
@@ -473,6 +475,44 @@ mod tests {
             }
             prop_assert_eq!(bits(fit_quadratic(&pts)), bits(reference_fit(&pts)));
         }
+    }
+
+    /// Signed zeros, where the first pass's Σy (from −0.0) and the least and greatest x (kept
+    /// on ties) could differ from the reference's: all-zero y of either sign or mixed, x with
+    /// both zeros among them, ties at the extremes, and a NaN x that is not the first.
+    #[test]
+    fn signed_zeros_and_ties_keep_the_bits_of_the_reference() {
+        let xs: [&[f64]; 4] = [
+            &[-0.0, 0.0, 1.0, 2.0, -0.0],
+            &[0.0, -0.0, -1.0, -1.0, 3.0],
+            &[-2.0, -0.0, 0.0, 0.0, -2.0],
+            &[1.0, 2.0, 2.0, 1.0, 0.5],
+        ];
+        let ys: [&[f64]; 5] = [
+            &[-0.0; 5],
+            &[0.0; 5],
+            &[-0.0, 0.0, -0.0, 0.0, -0.0],
+            &[0.0, -0.0, 1.0, -1.0, -0.0],
+            &[3.0, -0.0, 2.5, 0.0, 1.0],
+        ];
+        let mut fitted = 0;
+        for x in xs {
+            for y in ys {
+                let pts: Vec<Vec2> = x.iter().zip(y).map(|(&x, &y)| Vec2::new(x, y)).collect();
+                assert_eq!(bits(fit_quadratic(&pts)), bits(reference_fit(&pts)), "{pts:?}");
+                // Σy as the moments' pass would sum it from +0.0.
+                let sum_y = pts.iter().fold(0.0, |sum, p| sum + p.y);
+                if let Ok(fit) = fit_quadratic_iter(pts.iter().copied()) {
+                    assert_eq!(fit.rhs[0].to_bits(), sum_y.to_bits(), "{pts:?}");
+                    fitted += 1;
+                }
+                let mut poisoned = pts.clone();
+                poisoned[2].x = f64::NAN;
+                assert_eq!(fit_quadratic(&poisoned), Err(FitError::NonFinite));
+            }
+        }
+        // Three of the four x sets have three distinct values.
+        assert_eq!(fitted, 15);
     }
 
     /// The largest residual as `fit_quadratic_trimmed`'s gate pass computes it (NaN if any is).
