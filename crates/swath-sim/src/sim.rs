@@ -756,6 +756,7 @@ impl Formation {
                 let quantity = if row.command.is_finite() { "pose" } else { "command" };
                 return Err(SimError::NonFinite { robot: offset + i + 1, quantity, t });
             }
+            let stepped = next;
             let blocked =
                 wall.is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
             if blocked {
@@ -772,7 +773,8 @@ impl Formation {
                 if let LeaderController::Servo { odometry, .. } = &mut self.leader {
                     let (odo, rng) = &mut **odometry;
                     // The encoders measure the wheels' motion: blocked by a wall, they slip.
-                    odo.update(row.command, dt, rng);
+                    let world_step = (self.scenario.integration, row.pose, stepped);
+                    odo.update_after(row.command, dt, rng, world_step);
                 }
             }
             if let Some(c) = &mut self.coverage {

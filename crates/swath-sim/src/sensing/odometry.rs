@@ -87,6 +87,30 @@ impl Odometry {
         self.pose
     }
 
+    /// [`Odometry::update`] by `applied` over `dt`, when the caller has just taken the step
+    /// `world_step = (integration, from, to)` with the same command and period: an ideal odometry
+    /// that integrates the same way and is at `from` (the same bits) lands at `to` without
+    /// taking the step again. Else, or not ideal, it is `update` itself.
+    pub(crate) fn update_after(
+        &mut self,
+        applied: Command,
+        dt: f64,
+        rng: &mut Rng,
+        world_step: (Integration, Pose, Pose),
+    ) -> Pose {
+        let (integration, from, to) = world_step;
+        let same_bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let at_from = same_bits(self.pose.x, from.x)
+            && same_bits(self.pose.y, from.y)
+            && same_bits(self.pose.phi, from.phi);
+        if self.params.is_ideal() && integration == self.integration && at_from {
+            // `update` would take `integration.step(from, applied.v, applied.omega, dt)`: `to`.
+            self.pose = to;
+            return to;
+        }
+        self.update(applied, dt, rng)
+    }
+
     /// Advances over one control period of `dt` seconds in which `applied` (after actuator
     /// limits) was held, drawing the slip of the left then the right wheel from `rng` (the
     /// [`crate::rng::Device::Odometry`] stream; no draws when `slip` is 0). Returns the new
@@ -116,5 +140,42 @@ impl Odometry {
         self.pose =
             self.integration.step(self.pose, 0.5 * (left + right), (right - left) / p.wheel_base, 1.0);
         self.pose
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Device, stream};
+
+    /// Given the world's own step, an ideal odometry at its start lands where `update` would,
+    /// bit for bit, with either integration; a noisy one, one elsewhere or one integrating
+    /// otherwise takes its own step (and the same draws).
+    #[test]
+    fn update_after_the_worlds_step_is_update() {
+        let noisy = OdometryParams { resolution: 0.001, slip: 0.05, wheel_base: 0.4 };
+        for k in 0..400 {
+            let x = f64::from(k);
+            let from = Pose::new(libm::sin(x) * 30.0, libm::cos(1.3 * x) * 20.0, libm::sin(0.7 * x) * 3.1);
+            let applied = Command { v: 1.0 + libm::sin(2.1 * x), omega: 2.0 * libm::cos(0.9 * x) };
+            let elsewhere = Pose::new(from.x, -0.0 * from.y, from.phi);
+            for (params, world, odometry, start) in [
+                (OdometryParams::ideal(0.4), Integration::Exact, Integration::Exact, from),
+                (OdometryParams::ideal(0.4), Integration::Euler, Integration::Euler, from),
+                (OdometryParams::ideal(0.4), Integration::Euler, Integration::Exact, from),
+                (OdometryParams::ideal(0.4), Integration::Exact, Integration::Exact, elsewhere),
+                (noisy, Integration::Exact, Integration::Exact, from),
+            ] {
+                let to = world.step(from, applied.v, applied.omega, 0.01);
+                let odo = Odometry::new(start, params).with_integration(odometry);
+                let (mut taken, mut given) = (odo.clone(), odo);
+                let (mut r1, mut r2) = (stream(3, 1, Device::Odometry), stream(3, 1, Device::Odometry));
+                let want = taken.update(applied, 0.01, &mut r1);
+                let got = given.update_after(applied, 0.01, &mut r2, (world, from, to));
+                let bits = |p: Pose| [p.x.to_bits(), p.y.to_bits(), p.phi.to_bits()];
+                assert_eq!(bits(got), bits(want), "{k}: {params:?} {world:?} {odometry:?}");
+                assert_eq!(r1.gaussian(1.0).to_bits(), r2.gaussian(1.0).to_bits(), "{k}: draws");
+            }
+        }
     }
 }
