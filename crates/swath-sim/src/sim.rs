@@ -979,6 +979,7 @@ impl Formation {
 
 /// True when every one of `values` is finite, by one comparison: `x − x` is exactly 0 for a
 /// finite `x` and NaN for an infinite or NaN one, and a sum of zeros is 0 while a NaN stays NaN.
+#[expect(clippy::eq_op, reason = "x − x is the test: 0 for a finite x, NaN otherwise")]
 fn all_finite<const N: usize>(values: [f64; N]) -> bool {
     values.iter().fold(0.0, |sum, &x| sum + (x - x)) == 0.0
 }
