@@ -196,8 +196,9 @@ impl RayWorld<'_> {
                 Some(discs) => {
                     let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
                     for d in discs {
-                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test.
-                        if d.w_sq <= farther && !d.surely_missed_along(dir) {
+                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test
+                        // (most discs by its cheaper stand-in, `DiscFromOrigin::wide_of`).
+                        if d.w_sq <= farther && !d.wide_of(dir) && !d.surely_missed_along(dir) {
                             best = nearer(best, d.cast(dir));
                             farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
                         }
@@ -458,6 +459,9 @@ struct DiscFromOrigin {
     radius_sq: f64,
     /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
     clearly_outside: bool,
+    /// A bound on `w·d` (length unit) above which the ray along `d` passes beside the disc or
+    /// heads away ([`DiscFromOrigin::wide_of`]); +∞ where no such bound is kept.
+    wide_above: f64,
 }
 
 impl DiscFromOrigin {
@@ -465,7 +469,39 @@ impl DiscFromOrigin {
     fn new(origin: Vec2, centre: Vec2, radius: f64) -> DiscFromOrigin {
         let w = origin - centre;
         let (w_sq, radius_sq) = (w.dot(w), radius * radius);
-        DiscFromOrigin { w, w_sq, radius, radius_sq, clearly_outside: w_sq > radius_sq * (1.0 + 1e-12) }
+        // Where the origin is well outside (see `wide_of`): −√(|w|² − r²), shrunk by 10⁻⁹.
+        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
+            -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9)
+        } else {
+            f64::INFINITY
+        };
+        DiscFromOrigin {
+            w,
+            w_sq,
+            radius,
+            radius_sq,
+            clearly_outside: w_sq > radius_sq * (1.0 + 1e-12),
+            wide_above,
+        }
+    }
+
+    /// Whether the ray along the unit direction `dir` surely misses, by one dot product: when
+    /// `b = w·dir` exceeds `wide_above`, [`DiscFromOrigin::surely_missed_along`] holds (so a
+    /// miss is decided as before, only sooner); most rays of a ring miss most discs this way.
+    ///
+    /// Why. `wide_above` is finite only when the computed `|w|²` (`W`) and `r²` (`R`) have
+    /// `W(1 − 10⁻⁵) > R`, so the origin is clearly outside. Write `ε = 2⁻⁵³` and `K = √(W − R)`.
+    /// If `b ≥ 0`, the first test misses. Else `|b| < K(1 − 10⁻⁹)`, and with `h = w − dir·b` as
+    /// `surely_missed_along` computes it from the same `b` (the same bits): the exact
+    /// `|w − dir·b|²` is `|w|² − b²(2 − |dir|²) − 2bδ` with `δ = w·dir − b`, `|δ| ≤ 3ε|w|` and
+    /// `||dir|² − 1| ≤ 5ε`, so at least `|w|² − b² − 11ε|w|²`; rounding `h` and `h·h` costs at
+    /// most another `12ε|w|²`, and `W ≤ |w|²(1 + 2ε)`. So the computed `h·h` is at least
+    /// `W − K²(1 − 10⁻⁹)² − 25ε W ≥ R + 2·10⁻⁹(W − R) − 25ε W − 10⁻¹⁸W > R`, since
+    /// `W − R > 10⁻⁵W` makes `2·10⁻⁹(W − R) > 2·10⁻¹⁴ W`, far above `25ε W ≈ 2.8·10⁻¹⁵ W`.
+    /// Then `r² − h·h < 0` (the sign of a difference survives rounding): the first test
+    /// misses. A NaN `b` compares false: the first test decides, as before.
+    fn wide_of(&self, dir: Vec2) -> bool {
+        self.w.dot(dir) > self.wide_above
     }
 
     /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
@@ -999,6 +1035,38 @@ mod tests {
                 let cast = world.cast(pose.position(), pose.phi + m.angle, range, true);
                 let reading = ring.readings()[k].map(|r| r.range);
                 prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+
+        /// `DiscFromOrigin::wide_of` decides only misses `surely_missed_along` decides too, on
+        /// rays tangent to the disc to within a few ulps, on either side, from near the rim to
+        /// far away, where its bound is tightest.
+        #[test]
+        fn wide_of_implies_surely_missed(
+            centre in (-50.0..50.0f64, -50.0..50.0f64),
+            radius in prop_oneof![1e-6..1e-3f64, 0.01..3.0f64],
+            distance in prop_oneof![1.0..1.000_02f64, 1.000_02..1.01f64, 1.01..1e4f64],
+            bearing in -PI..PI,
+            side in prop_oneof![Just(-1.0), Just(1.0)],
+            nudge in -64i64..64,
+            scale in prop_oneof![Just(0.0), Just(1e-15), Just(1e-12), Just(1e-9)],
+        ) {
+            let centre = Vec2::new(centre.0, centre.1);
+            let origin = centre + Vec2::from_angle(bearing) * (radius * distance);
+            let disc = DiscFromOrigin::new(origin, centre, radius);
+            // The tangent's direction from the origin, turned by `nudge` steps of `scale`.
+            let to_centre = centre - origin;
+            let half = libm::asin((radius / to_centre.norm()).min(1.0));
+            let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
+            let dir = Vec2::from_angle(angle);
+            if disc.wide_of(dir) {
+                prop_assert!(disc.surely_missed_along(dir));
+                prop_assert_eq!(disc.cast(dir), None);
+                prop_assert_eq!(ray_disc(origin, dir, centre, radius), None);
             }
         }
     }
