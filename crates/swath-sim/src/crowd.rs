@@ -138,6 +138,12 @@ pub struct CrowdMetrics {
 /// One formation of a crowd, and what it told its observer and showed of itself this period.
 struct Member {
     formation: Formation,
+    /// Its robots, as a range of world indices.
+    robots: core::ops::Range<usize>,
+    /// Its rings' longest reach among those that see bodies ([`Formation::body_reach`]).
+    reach: f64,
+    /// The bodies near each of its robots, for its rings ([`NearLists`]).
+    near: NearLists,
     /// What the formation told its observer while it sensed and controlled, and while it moved.
     log: EventLog,
     move_log: EventLog,
@@ -166,6 +172,19 @@ pub struct Crowd {
     robots_of: Vec<core::ops::Range<usize>>,
     /// Largest body radius of all robots, length unit.
     max_radius: f64,
+    /// The longest reach of a ring that sees bodies, length unit.
+    reach: f64,
+    /// The margin of the formations' [`NearLists`], length unit ([`Crowd::SKIN_PER_REACH`]).
+    skin: f64,
+    /// The bodies' centres when the lists' epoch began, world order.
+    anchor: Vec<Vec2>,
+    /// The lists' epoch: lists built in it hold for its snapshots ([`Crowd::hold_lists`]).
+    epoch: u64,
+    /// Whether the formations' rings take their bodies from the lists in this epoch (else from
+    /// the grid).
+    lists_hold: bool,
+    /// Whether the snapshot began the epoch (the lists are built from it).
+    epoch_began: bool,
     /// Scratch for the observer's view: every robot's row and errors.
     rows: Vec<RobotRow>,
     errors: Vec<ErrorRow>,
@@ -248,10 +267,14 @@ impl Crowd {
                 let n = scenario.formation.followers + 1;
                 let formation = Formation::new(scenario, wall.as_ref(), margin, offset);
                 robots_of.push(offset..offset + n);
+                let robots = offset..offset + n;
                 offset += n;
                 formation_of.extend(std::iter::repeat_n(k as u32, n));
                 Member {
+                    reach: formation.body_reach(),
                     formation,
+                    robots,
+                    near: NearLists::default(),
                     log: EventLog::default(),
                     move_log: EventLog::default(),
                     view_rows: Vec::new(),
@@ -276,6 +299,12 @@ impl Crowd {
             formation_of,
             robots_of,
             max_radius,
+            reach,
+            skin: Crowd::SKIN_PER_REACH * reach,
+            anchor: Vec::with_capacity(robots),
+            epoch: 0,
+            lists_hold: false,
+            epoch_began: false,
             rows: Vec::with_capacity(robots),
             errors: Vec::with_capacity(robots),
             contacts: Vec::new(),
@@ -335,12 +364,21 @@ impl Crowd {
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
         let t = self.time();
         let wall = self.wall.as_ref();
-        let neighbours = Neighbours::Crowd { bodies: &self.bodies, grid: &self.grid };
+        let (bodies, grid) = (&self.bodies, &self.grid);
+        let (epoch, skin) = (self.lists_hold.then_some(self.epoch), self.skin);
+        // Lists are built only from the snapshot that began their epoch (`hold_lists`); a
+        // formation that missed it (a period cut short by an error) asks the grid.
+        let fresh = self.epoch_began;
         // One parallel phase: each formation senses and controls (reading only the snapshot of
         // every body, taken before), keeps the view of its rows, then moves. No formation reads
         // another's state, so the moves need not wait for every formation's control; the
         // observer still sees control events, the view and move events in that order.
         for_each_member(&mut self.members, |m| {
+            if let Some(epoch) = epoch.filter(|&e| fresh && m.near.epoch != Some(e)) {
+                m.near.rebuild(epoch, bodies, grid, m.robots.clone(), m.reach + skin);
+            }
+            let near = epoch.filter(|&e| m.near.epoch == Some(e)).map(|_| &m.near);
+            let neighbours = Neighbours::Crowd { bodies, grid, near };
             m.controlled = m.formation.sense_and_control(wall, neighbours, &mut m.log);
             if m.controlled.is_ok() {
                 m.view_rows.clear();
@@ -394,7 +432,8 @@ impl Crowd {
         }
     }
 
-    /// Every robot's body as it is now, and the grid of them.
+    /// Every robot's body as it is now, and the grid of them; the lists' epoch goes on while
+    /// they hold ([`Crowd::hold_lists`]).
     fn snapshot(&mut self) {
         self.bodies.clear();
         for m in &self.members {
@@ -403,6 +442,44 @@ impl Crowd {
                 .extend(f.rows().iter().zip(f.radii()).map(|(r, &radius)| (r.pose.position(), radius)));
         }
         self.grid.rebuild(&self.bodies, self.cell);
+        self.epoch_began = !self.hold_lists();
+        if self.epoch_began {
+            self.anchor.clear();
+            self.anchor.extend(self.bodies.iter().map(|&(c, _)| c));
+            self.epoch += 1;
+            // The slack condition of `hold_lists`, for this epoch.
+            self.lists_hold = self.skin.is_finite() && 8.0 * self.grid.max_slack(self.reach) < self.skin;
+        }
+    }
+
+    /// The margin of the near lists, per unit of the longest reach: a ring's list holds the
+    /// bodies within its reach and a twelfth more (W2: 1), and holds while no body moves
+    /// 3/8 of that (a few dozen periods of W2).
+    const SKIN_PER_REACH: f64 = 1.0 / 12.0;
+
+    /// Whether the near lists of this epoch still hold for the snapshot: every body within
+    /// `3·skin/8` of where it was when the epoch began (and the epoch's slack condition).
+    ///
+    /// Why they hold. A formation builds its lists from the snapshot that began the epoch,
+    /// each robot's the bodies [`BodyGrid::for_each_near`] visits within `reach + skin` of it
+    /// (`reach` the formation's longest, ≥ its ring's `R`): all those with
+    /// `|c_j − p| ≤ reach + skin + r_j` then. In a later snapshot of the epoch, a body the
+    /// ring's grid query visits has `|c_j − p| ≤ L(1 + 3ε)`, `L = R + r_j + σ` with `σ` its
+    /// slack (`ε = 2⁻⁵³`: the rounding of the test), and each of the two bodies has moved less
+    /// than `3·skin/8 (1 + 2ε)` since (the rounding of the test here): so then
+    /// `|c_j − p| < R + r_j + σ + 3εL + 3·skin/4 (1 + 2ε)`, within `reach + skin + r_j` because
+    /// `σ < skin/5`: the epoch began with `8·max_slack < skin`, and a centre moved by less than
+    /// `3·skin/8` since adds at most `10⁻⁹·skin` to it. So the list holds every body the grid
+    /// query visits, and [`BodyGrid::for_each_listed_near`] finds exactly those (in another
+    /// order, which no reading depends on: the nearest hit is a minimum).
+    fn hold_lists(&self) -> bool {
+        let q = self.skin * 0.375;
+        self.lists_hold
+            && self.anchor.len() == self.bodies.len()
+            && self.bodies.iter().zip(&self.anchor).all(|(&(c, _), &a)| {
+                let moved = c - a;
+                moved.dot(moved) < q * q
+            })
     }
 
     /// Contacts between robots of different formations in the snapshot, counted as they begin
@@ -527,6 +604,52 @@ fn replay(
     Ok(())
 }
 
+/// The bodies near each robot of a formation (world indices, itself excepted), from a grid
+/// query of its formation's longest reach plus the crowd's skin when the epoch began
+/// ([`Crowd::hold_lists`]): a ring's query for the bodies within its reach needs only look
+/// through its list.
+#[derive(Debug, Default)]
+pub(crate) struct NearLists {
+    /// The epoch the lists were built in (`None`: never).
+    epoch: Option<u64>,
+    /// `starts[i]..starts[i + 1]` is robot `i`'s run of `entries` (0-based in the formation).
+    starts: Vec<u32>,
+    entries: Vec<u32>,
+}
+
+impl NearLists {
+    /// The lists of the robots `robots` (world indices) in the snapshot `bodies` and its
+    /// `grid`: the bodies within `reach` of each.
+    fn rebuild(
+        &mut self,
+        epoch: u64,
+        bodies: &[(Vec2, f64)],
+        grid: &BodyGrid,
+        robots: core::ops::Range<usize>,
+        reach: f64,
+    ) {
+        self.epoch = Some(epoch);
+        self.starts.clear();
+        self.entries.clear();
+        self.starts.push(0);
+        for me in robots {
+            let centre = bodies.get(me).map_or(Vec2::new(f64::NAN, f64::NAN), |b| b.0);
+            grid.for_each_near(bodies, centre, reach, |j| {
+                if j != me {
+                    self.entries.push(j as u32);
+                }
+            });
+            self.starts.push(self.entries.len() as u32);
+        }
+    }
+
+    /// Robot `i`'s list (0-based in the formation); `None` past the last robot.
+    pub(crate) fn of(&self, i: usize) -> Option<&[u32]> {
+        let (start, end) = (*self.starts.get(i)?, *self.starts.get(i + 1)?);
+        self.entries.get(start as usize..end as usize)
+    }
+}
+
 /// What a formation told its observer during one phase, kept for the crowd's observer.
 #[derive(Debug, Default)]
 struct EventLog {
@@ -548,5 +671,140 @@ impl Observer for EventLog {
     fn on_leader_frame_switch(&mut self, t: f64, robot: usize, world_pose: Pose) -> std::io::Result<()> {
         self.entries.push(Logged::FrameSwitch { t, robot, world_pose });
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::bench::w2_formation;
+    use crate::scenario::load_text;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Lists built from one snapshot, then every body moved by less than `3·skin/8` (some by
+        /// nearly that, toward the robot, from just outside its list's reach): each robot's
+        /// listed query finds exactly the bodies its grid query finds.
+        #[test]
+        fn near_lists_find_what_the_grid_finds_while_they_hold(
+            raw in proptest::collection::vec((-30.0..30.0f64, -30.0..30.0f64, 0.05..1.0f64), 2..40),
+            moves in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64), 40),
+            rim in proptest::collection::vec((-3.2..3.2f64, 0.0..1.0f64), 8),
+            reach in 0.5..12.0f64,
+            skin_per_reach in 0.01..0.5f64,
+        ) {
+            let skin = skin_per_reach * reach;
+            let q = 0.375 * skin;
+            let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
+            // Bodies on the rim of robot 0's list (reach + skin + r from it), about to come in.
+            let p0 = bodies[0].0;
+            for &(angle, r) in &rim {
+                let r = 0.05 + r;
+                bodies.push((p0 + Vec2::from_angle(angle) * ((reach + skin + r) * (1.0 + 1e-12)), r));
+            }
+            let robots = 0..bodies.len().min(12);
+            let mut grid = BodyGrid::new();
+            grid.rebuild(&bodies, reach);
+            let mut lists = NearLists::default();
+            lists.rebuild(1, &bodies, &grid, robots.clone(), reach + skin);
+            // Every body moves by less than q; the rim bodies straight in, by nearly q, and
+            // robot 0 toward them too (a pair closing by nearly 2q).
+            let n = bodies.len();
+            for (k, (c, _)) in bodies.iter_mut().enumerate() {
+                let step = if k >= n - rim.len() {
+                    (p0 - *c) * (q * (1.0 - 1e-9) / (p0 - *c).norm())
+                } else {
+                    let (dx, dy) = moves[k % moves.len()];
+                    Vec2::new(dx, dy) * (q * 0.7)
+                };
+                *c = *c + step;
+            }
+            grid.rebuild(&bodies, reach);
+            for me in robots {
+                let centre = bodies[me].0;
+                let (mut by_grid, mut by_list) = (Vec::new(), Vec::new());
+                grid.for_each_near(&bodies, centre, reach, |j| if j != me { by_grid.push(j) });
+                grid.for_each_listed_near(&bodies, lists.of(me).unwrap(), centre, reach, |j| by_list.push(j));
+                by_grid.sort_unstable();
+                by_list.sort_unstable();
+                prop_assert_eq!(by_grid, by_list, "robot {}", me);
+            }
+        }
+    }
+
+    /// An intruding pair driving through formation 0 of W2 (its bodies in and out of the rings,
+    /// the lists' epochs turning over): with the near lists, every period's poses, commands,
+    /// errors and events are those of the grid's queries, bit for bit.
+    #[test]
+    fn near_lists_give_the_grid_queries_bits() {
+        let steps = 600;
+        let intruder = || {
+            let text = format!(
+                r#"
+name = "intruder"
+duration = {duration:?}
+dt = 0.01
+seed = 0
+[leader]
+mode = "scripted"
+start = [214.0, 8.0, {phi:?}]
+commands = [[0.0, 1.0, 0.0]]
+[formation]
+followers = 1
+spacing = 2.0
+side = "right"
+[sensing]
+range = {{ mounts = [0.0, 1.5707963267948966, -1.5707963267948966, 3.141592653589793], max_range = 12.0, detect_robots = true }}
+"#,
+                duration = steps as f64 * 0.01,
+                phi = -core::f64::consts::FRAC_PI_2,
+            );
+            let mut s = load_text(&text, &[], None).unwrap().0;
+            s.wall = w2_formation(0, steps).unwrap().wall;
+            s
+        };
+        let crowd = || {
+            let formations =
+                vec![w2_formation(0, steps).unwrap(), w2_formation(1, steps).unwrap(), intruder()];
+            Crowd::new(formations).unwrap()
+        };
+        #[derive(Default)]
+        struct Seen(Vec<u64>, Vec<String>);
+        impl Observer for Seen {
+            fn on_step(&mut self, view: &StepView<'_>) -> std::io::Result<()> {
+                for r in view.robots {
+                    self.0.extend(
+                        [r.pose.x, r.pose.y, r.pose.phi, r.command.v, r.command.omega].map(f64::to_bits),
+                    );
+                }
+                for e in view.errors {
+                    self.0.extend(
+                        [e.d_err, e.beta_err, e.gamma, e.wall_err].map(|x| x.map_or(1, f64::to_bits)),
+                    );
+                }
+                Ok(())
+            }
+            fn on_event(&mut self, t: f64, robot: usize, event: &str) -> std::io::Result<()> {
+                self.1.push(format!("{t:?} {robot} {event}"));
+                Ok(())
+            }
+        }
+        let (mut with, mut without) = (crowd(), crowd());
+        (without.skin, without.lists_hold) = (0.0, false);
+        let (mut seen_with, mut seen_without) = (Seen::default(), Seen::default());
+        let mut held = 0;
+        while !with.is_done() {
+            with.step(&mut seen_with).unwrap();
+            without.step(&mut seen_without).unwrap();
+            held += u64::from(with.lists_hold);
+            assert!(!without.lists_hold);
+        }
+        assert_eq!(seen_with.0, seen_without.0);
+        assert_eq!(seen_with.1, seen_without.1);
+        // The lists were used in nearly every period, over several epochs.
+        assert!(held >= steps - 1 && with.epoch >= 4, "{held} {}", with.epoch);
     }
 }

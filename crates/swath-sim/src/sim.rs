@@ -175,13 +175,16 @@ pub(crate) enum Neighbours<'a> {
     /// Its own robots only: a formation alone ([`Simulation`]).
     Own,
     /// Every robot of a crowd ([`crate::crowd::Crowd`]): the bodies as they are at the start of
-    /// the period, world order (this formation's are `bodies[offset..offset + n]`), and their
-    /// grid.
+    /// the period, world order (this formation's are `bodies[offset..offset + n]`), their
+    /// grid, and the bodies near each robot when the crowd keeps such lists.
     Crowd {
         /// Discs `(centre, radius)`, world frame, length unit.
         bodies: &'a [(Vec2, f64)],
         /// The grid of `bodies`.
         grid: &'a BodyGrid,
+        /// Per robot of this formation, a list of `bodies` holding every body its ring's grid
+        /// query would visit (`crate::crowd::Crowd::hold_lists` says why), or `None`.
+        near: Option<&'a crate::crowd::NearLists>,
     },
 }
 
@@ -651,17 +654,24 @@ impl Formation {
             });
             let world = match neighbours {
                 Neighbours::Own => RayWorld { wall, bodies: &self.bodies, skip: Some(i) },
-                Neighbours::Crowd { bodies, grid } => {
+                Neighbours::Crowd { bodies, grid, near } => {
                     // Every body a ray could hit within its range (and no other): the nearest hit
-                    // is the same as among all of them.
+                    // is the same as among all of them. The robot's list, when there is one,
+                    // holds every body the grid's query visits: the same bodies.
                     self.bodies.clear();
                     if ring.detects_robots() {
                         let me = self.offset + i;
-                        grid.for_each_near(bodies, pose.position(), reach, |j| {
+                        let keep = |j| {
                             if j != me {
                                 self.bodies.push(bodies[j]);
                             }
-                        });
+                        };
+                        match near.and_then(|n| n.of(i)) {
+                            Some(listed) => {
+                                grid.for_each_listed_near(bodies, listed, pose.position(), reach, keep)
+                            }
+                            None => grid.for_each_near(bodies, pose.position(), reach, keep),
+                        }
                     }
                     RayWorld { wall, bodies: &self.bodies, skip: None }
                 }

@@ -392,10 +392,7 @@ impl BodyGrid {
         reach: f64,
         mut visit: impl FnMut(usize),
     ) {
-        if self.entries.is_empty() || reach.is_nan() || reach < 0.0 || !centre.is_finite() {
-            return;
-        }
-        let slack = 1e-9 * (reach + self.max_radius + centre.x.abs() + centre.y.abs());
+        let Some(slack) = self.slack(centre, reach) else { return };
         let wide = reach + self.max_radius + slack;
         let (x0, y0) =
             ((centre.x - wide - self.origin.x) / self.cell, (centre.y - wide - self.origin.y) / self.cell);
@@ -411,15 +408,61 @@ impl BodyGrid {
             // A row's cells c0..=c1 are one run of `entries`.
             let run = self.starts[first + c0] as usize..self.starts[first + c1 + 1] as usize;
             for &i in &self.entries[run] {
-                let Some(&(c, r)) = bodies.get(i as usize) else { continue };
-                let d = c - centre;
-                let limit = reach + r + slack;
-                if d.dot(d) <= limit * limit {
+                if within(bodies, i as usize, centre, reach, slack) {
                     visit(i as usize);
                 }
             }
         }
     }
+
+    /// [`BodyGrid::for_each_near`]'s visits among the bodies `listed` (indices in `bodies`), in
+    /// the list's order: the bodies of `listed` that it would visit, by the same test. When
+    /// `listed` holds every body `for_each_near` visits (a list of a wider query, kept while
+    /// the bodies move less than its margin), these are exactly its visits, in another order.
+    pub fn for_each_listed_near(
+        &self,
+        bodies: &[(Vec2, f64)],
+        listed: &[u32],
+        centre: Vec2,
+        reach: f64,
+        mut visit: impl FnMut(usize),
+    ) {
+        let Some(slack) = self.slack(centre, reach) else { return };
+        for &i in listed {
+            if within(bodies, i as usize, centre, reach, slack) {
+                visit(i as usize);
+            }
+        }
+    }
+
+    /// The rounding slack of a query of [`BodyGrid::for_each_near`] (length unit), or `None`
+    /// when it visits nothing: an empty grid, a NaN or negative `reach`, a non-finite centre.
+    fn slack(&self, centre: Vec2, reach: f64) -> Option<f64> {
+        if self.entries.is_empty() || reach.is_nan() || reach < 0.0 || !centre.is_finite() {
+            return None;
+        }
+        Some(1e-9 * (reach + self.max_radius + centre.x.abs() + centre.y.abs()))
+    }
+
+    /// The most [`BodyGrid::for_each_near`]'s slack can be for a reach of at most `reach` from
+    /// a centre within the bodies' box (length unit; +∞ for an empty grid).
+    pub fn max_slack(&self, reach: f64) -> f64 {
+        if self.entries.is_empty() {
+            return f64::INFINITY;
+        }
+        let far = Vec2::new(self.origin.x.abs(), self.origin.y.abs())
+            + Vec2::new(self.columns as f64, self.rows as f64) * self.cell;
+        1e-9 * (reach + self.max_radius + far.x + far.y)
+    }
+}
+
+/// The test of [`BodyGrid::for_each_near`] for body `i` of `bodies`: `|c − centre| ≤ reach + r`
+/// with `slack` (false for a body not in `bodies`).
+fn within(bodies: &[(Vec2, f64)], i: usize, centre: Vec2, reach: f64, slack: f64) -> bool {
+    let Some(&(c, r)) = bodies.get(i) else { return false };
+    let d = c - centre;
+    let limit = reach + r + slack;
+    d.dot(d) <= limit * limit
 }
 
 /// Distance along the ray `origin + t·dir` (`dir` a unit vector), `t >= 0`, to the first point
