@@ -31,8 +31,16 @@ pub(super) struct NearSegment {
     /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
     pa: Vec2,
     pb: Vec2,
-    /// The BVH's box of this leaf, exactly as its traversal tests it.
-    aabb: Aabb,
+    /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
+    index: u32,
+    /// When this segment begins a block of a [`Chain::segments_near`] list: the block's
+    /// length (this segment and the next `block − 1`), else 0 (in the middle of a block).
+    block: u32,
+    /// The centre of the block's cell less the query's centre, and a bound on how far every
+    /// end (`pa`, `pb`) of the block's segments lies from it (its rounding included), length
+    /// units: see [`Chain::cast_ray_among`].
+    block_centre: Vec2,
+    block_reach: f64,
 }
 
 /// A distance from a ray's line beyond which, when both ends of a segment of `near` lie on one
@@ -90,8 +98,12 @@ struct SegmentGrid {
     starts: Vec<u32>,
     /// Per cell, the segments whose box meets it.
     entries: Vec<GridEntry>,
-    /// Every segment as [`Chain::segments_near`] reports it (its `pa`, `pb` set per query).
-    segments: Vec<NearSegment>,
+    /// Every segment as [`Chain::segments_near`] reports it (its `pa`, `pb` and block set per
+    /// query), in the polyline's order, with its leaf box in the BVH exactly as its traversal
+    /// tests it.
+    segments: Vec<(NearSegment, Aabb)>,
+    /// Per cell, how far the ends of its segments lie from its centre at most, length units.
+    radius: Vec<f64>,
 }
 
 /// A segment listed in a cell of a [`SegmentGrid`].
@@ -113,13 +125,13 @@ impl SegmentGrid {
     /// Most cells per segment (and at least this many in all).
     const MAX_CELLS_PER_SEGMENT: usize = 4;
 
-    /// The grid of `segments` (each with its leaf box).
-    fn new(segments: Vec<NearSegment>) -> SegmentGrid {
+    /// The grid of `segments` with their leaf boxes `boxes` (the same length, in order).
+    fn new(segments: Vec<NearSegment>, boxes: Vec<Aabb>) -> SegmentGrid {
         let inf = f64::INFINITY;
         let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
         let mut sides = 0.0;
-        for s in &segments {
-            let (mins, maxs) = (from_parry(s.aabb.mins), from_parry(s.aabb.maxs));
+        for b in &boxes {
+            let (mins, maxs) = (from_parry(b.mins), from_parry(b.maxs));
             (lo.x, lo.y, hi.x, hi.y) =
                 (lo.x.min(mins.x), lo.y.min(mins.y), hi.x.max(maxs.x), hi.y.max(maxs.y));
             sides += (maxs.x - mins.x).max(maxs.y - mins.y);
@@ -141,7 +153,8 @@ impl SegmentGrid {
             rows: 1,
             starts: Vec::new(),
             entries: Vec::new(),
-            segments: Vec::with_capacity(segments.len()),
+            segments: Vec::new(),
+            radius: Vec::new(),
         };
         loop {
             // Casts saturate: a huge spread gives a huge count, and the loop enlarges cells.
@@ -155,7 +168,7 @@ impl SegmentGrid {
         // A counting sort of (segment, cell) pairs by cell; within a cell, segments in order.
         let cells = grid.columns * grid.rows;
         grid.starts = vec![0; cells + 1];
-        let ranges: Vec<_> = segments.iter().map(|s| grid.cell_range(s)).collect();
+        let ranges: Vec<_> = boxes.iter().map(|b| grid.cell_range(b)).collect();
         for ((c0, r0), (c1, r1)) in &ranges {
             for row in *r0..=*r1 {
                 for column in *c0..=*c1 {
@@ -182,8 +195,42 @@ impl SegmentGrid {
                 }
             }
         }
-        grid.segments = segments;
+        grid.radius = vec![0.0; cells];
+        for (i, &((c0, r0), (c1, r1))) in ranges.iter().enumerate() {
+            let s = &segments[i];
+            for row in r0..=r1 {
+                for column in c0..=c1 {
+                    let centre = grid.cell_centre(column, row);
+                    let far = (s.a - centre).norm().max((s.b - centre).norm());
+                    let radius = &mut grid.radius[row * grid.columns + column];
+                    *radius = radius.max(far);
+                }
+            }
+        }
+        grid.segments = segments.into_iter().zip(boxes).collect();
         grid
+    }
+
+    /// The centre of a cell, length units.
+    fn cell_centre(&self, column: usize, row: usize) -> Vec2 {
+        self.origin + Vec2::new(column as f64 + 0.5, row as f64 + 0.5) * self.cell
+    }
+
+    /// Makes `out[head..]`, the segments found in the cell at `column` and `row` for a query
+    /// round `centre`, a block (nothing when empty).
+    ///
+    /// Their ends lie within the cell's radius of its centre, and `pa`, `pb` and the block's
+    /// centre are each within an ulp of their exact differences with `centre` (a difference
+    /// rounds to within ε of its value): covered by 10⁻¹² of them.
+    fn close_block(&self, out: &mut [NearSegment], head: usize, column: usize, row: usize, centre: Vec2) {
+        let len = out.len().saturating_sub(head);
+        if let Some(s) = out.get_mut(head) {
+            let c = self.cell_centre(column, row) - centre;
+            let radius = self.radius[row * self.columns + column];
+            s.block = len as u32;
+            s.block_centre = c;
+            s.block_reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius);
+        }
     }
 
     /// Column and row of a point, clamped to the grid (monotone in each coordinate).
@@ -193,9 +240,28 @@ impl SegmentGrid {
         (column.min(self.columns - 1), row.min(self.rows - 1))
     }
 
-    /// The first and last (column, row) that a segment's box meets.
-    fn cell_range(&self, s: &NearSegment) -> ((usize, usize), (usize, usize)) {
-        (self.cell_coordinates(from_parry(s.aabb.mins)), self.cell_coordinates(from_parry(s.aabb.maxs)))
+    /// The first and last (column, row) that a box meets.
+    fn cell_range(&self, b: &Aabb) -> ((usize, usize), (usize, usize)) {
+        (self.cell_coordinates(from_parry(b.mins)), self.cell_coordinates(from_parry(b.maxs)))
+    }
+}
+
+/// Segment `i` of `polyline` as a [`NearSegment`] of a query round `centre` (in no block).
+fn near_segment(polyline: &Polyline, i: u32, centre: Vec2) -> NearSegment {
+    let s = polyline.segment(i);
+    let (a, b) = (from_parry(s.a), from_parry(s.b));
+    let e = b - a;
+    NearSegment {
+        a,
+        b,
+        e,
+        parallel: parallel_tolerance(e),
+        pa: a - centre,
+        pb: b - centre,
+        index: i,
+        block: 0,
+        block_centre: Vec2::ZERO,
+        block_reach: f64::INFINITY,
     }
 }
 
@@ -275,19 +341,18 @@ impl Chain {
         }
         let scale = points.iter().fold(0.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
         let polyline = Polyline::new(vertices, Some(indices));
-        // Every leaf of the BVH, with its box exactly as a traversal tests it.
-        let mut segments = Vec::with_capacity(polyline.num_segments());
+        // Every segment, with its leaf's box exactly as a traversal tests it (a leaf the
+        // traversal never reached, were there one, keeps an empty box: never found).
+        let segments =
+            (0..polyline.num_segments() as u32).map(|i| near_segment(&polyline, i, Vec2::ZERO)).collect();
+        let mut boxes = vec![Aabb::new_invalid(); polyline.num_segments()];
         polyline.bvh().traverse(|node| {
-            if let Some(i) = node.leaf_data() {
-                let s = polyline.segment(i);
-                let (a, b) = (from_parry(s.a), from_parry(s.b));
-                let e = b - a;
-                let parallel = parallel_tolerance(e);
-                segments.push(NearSegment { a, b, e, parallel, pa: a, pb: b, aabb: node.aabb() });
+            if let Some(b) = node.leaf_data().and_then(|i| boxes.get_mut(i as usize)) {
+                *b = node.aabb();
             }
             TraversalAction::Continue
         });
-        Chain { polyline, closed, snap: ON_WALL_RELATIVE * scale, grid: SegmentGrid::new(segments) }
+        Chain { polyline, closed, snap: ON_WALL_RELATIVE * scale, grid: SegmentGrid::new(segments, boxes) }
     }
 
     pub(super) fn is_closed(&self) -> bool {
@@ -337,20 +402,27 @@ impl Chain {
         let (c0, r0) = grid.cell_coordinates(from_parry(lo));
         let (c1, r1) = grid.cell_coordinates(from_parry(hi));
         for row in r0..=r1 {
-            // A row's cells c0..=c1 are one run of `entries`.
+            // A row's cells c0..=c1 are one run of `entries`, cell after cell; each cell's
+            // segments found make a block.
             let first = row * grid.columns;
             let run = grid.starts[first + c0] as usize..grid.starts[first + c1 + 1] as usize;
+            let (mut head, mut column) = (out.len(), usize::MAX);
             for e in &grid.entries[run] {
                 // Reported from the first cell that its box and the square both meet, once.
                 let first = (e.first_column || e.column as usize == c0) && (e.first_row || row == r0);
-                if let Some(s) = grid
+                if let Some((s, _)) = grid
                     .segments
                     .get(e.segment as usize)
-                    .filter(|s| first && BvhNode::leaf(s.aabb, 0).intersects(&query))
+                    .filter(|(_, b)| first && BvhNode::leaf(*b, 0).intersects(&query))
                 {
+                    if e.column as usize != column {
+                        grid.close_block(out, head, column, row, centre);
+                        (head, column) = (out.len(), e.column as usize);
+                    }
                     out.push(NearSegment { pa: s.a - centre, pb: s.b - centre, ..*s });
                 }
             }
+            grid.close_block(out, head, column, row, centre);
         }
     }
 
@@ -366,18 +438,8 @@ impl Chain {
                 return TraversalAction::Prune;
             }
             if let Some(i) = node.leaf_data() {
-                let (a, b) = self.segment(i);
-                let e = b - a;
-                let parallel = parallel_tolerance(e);
-                out.push(NearSegment {
-                    a,
-                    b,
-                    e,
-                    parallel,
-                    pa: a - centre,
-                    pb: b - centre,
-                    aabb: node.aabb(),
-                });
+                // Each its own block, never skipped whole.
+                out.push(NearSegment { block: 1, ..near_segment(&self.polyline, i, centre) });
             }
             TraversalAction::Continue
         });
@@ -413,6 +475,14 @@ impl Chain {
     /// of `near` hits below `limit`, no visited leaf does: parry finds nothing. Only when the
     /// nearest hit lies outside its own box (rounding, or the vertex slack past an end) is the
     /// traversal order needed, and this answers `None`.
+    ///
+    /// A block of `near` (a cell's segments, [`Chain::segments_near`]) is skipped whole when
+    /// `|d × c| > ρ + margin`, `c` its `block_centre` and `ρ` its `block_reach`: its segments'
+    /// ends `p` (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` (`block_reach` says why), so the
+    /// exact `d × p = d × c + d × (p − c)` is beyond `margin` on the same side by more than
+    /// `10⁻¹²ρ` less the roundings of the two crosses (a few `ε` of `|c| + ρ`, far below the
+    /// `10⁻¹²(|c|₁ + ρ)` also in `ρ`): each of its segments would be skipped by the side test,
+    /// one by one (tested: `blocks_are_skipped_only_where_their_segments_are`).
     pub(super) fn cast_ray_among(
         &self,
         near: &[NearSegment],
@@ -425,22 +495,32 @@ impl Chain {
         let start = origin - dir * snap;
         let limit = max_range + 2.0 * snap;
         let mut best: Option<(f64, &NearSegment)> = None;
-        for s in near {
-            // Both ends beyond the margin on one side of the ray's line: `ray_segment` misses
-            // (see `side_margin`), so skip its divisions.
-            let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
-            if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
+        let mut rest = near;
+        while let Some(head) = rest.first() {
+            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+            rest = after;
+            // The whole block beyond the margin on one side of the ray's line: each of its
+            // segments would be skipped below.
+            if dir.cross(head.block_centre).abs() > head.block_reach + side_margin {
                 continue;
             }
-            if let Some(t) = ray_segment_with(start, dir, s.a, s.b, s.e, s.parallel, snap)
-                && t < best.map_or(limit, |(b, _)| b)
-            {
-                best = Some((t, s));
+            for s in block {
+                // Both ends beyond the margin on one side of the ray's line: `ray_segment`
+                // misses (see `side_margin`), so skip its divisions.
+                let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
+                if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
+                    continue;
+                }
+                if let Some(t) = ray_segment_with(start, dir, s.a, s.b, s.e, s.parallel, snap)
+                    && t < best.map_or(limit, |(b, _)| b)
+                {
+                    best = Some((t, s));
+                }
             }
         }
         let Some((t, s)) = best else { return Some(None) };
         let ray = Ray::new(to_parry(start), to_parry(dir));
-        let g = s.aabb.cast_local_ray(&ray, limit, true)?;
+        let g = self.grid.segments.get(s.index as usize)?.1.cast_local_ray(&ray, limit, true)?;
         if g > t {
             return None;
         }
@@ -516,7 +596,7 @@ impl Chain {
 
 #[cfg(test)]
 mod tests {
-    use core::f64::consts::TAU;
+    use core::f64::consts::{PI, TAU};
 
     use proptest::prelude::*;
 
@@ -534,7 +614,7 @@ mod tests {
                 key(s) == key(t)
                     && [s.e.x, s.e.y, s.parallel, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
                         == [t.e.x, t.e.y, t.parallel, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
-                    && s.aabb == t.aabb
+                    && s.index == t.index
             })
         };
         assert!(grid.iter().all(|s| same_fields(s, &bvh)), "{centre:?} {half_width}");
@@ -572,6 +652,85 @@ mod tests {
         }
         let (grid, bvh) = both(&chain, Vec2::new(1e6, -3e5), 12.0);
         assert!(grid.is_empty() && bvh.is_empty());
+    }
+
+    /// Whether the block test of `cast_ray_among` skips only blocks whose every segment the
+    /// side test skips, for a ray from `centre` along `dir`; returns how many blocks it skipped.
+    fn blocks_skip_only_skipped_segments(chain: &Chain, centre: Vec2, dir: Vec2, range: f64) -> usize {
+        let mut near = Vec::new();
+        chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
+        let margin = side_margin(&near, centre, chain.snap());
+        let mut rest = &near[..];
+        let mut skipped = 0;
+        while let Some(head) = rest.first() {
+            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+            rest = after;
+            if dir.cross(head.block_centre).abs() > head.block_reach + margin {
+                skipped += 1;
+                for s in block {
+                    let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
+                    assert!(
+                        (sa > margin && sb > margin) || (sa < -margin && sb < -margin),
+                        "{centre:?} {dir:?} {sa} {sb} {margin}"
+                    );
+                }
+            }
+        }
+        skipped
+    }
+
+    /// W2's wall, rays of a ring's range from points near it, every direction in steps of
+    /// 1/64 rad: a block is skipped only where each of its segments would be, and most are.
+    #[test]
+    fn blocks_are_skipped_only_where_their_segments_are_on_w2_wall() {
+        let points: Vec<Vec2> = (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect();
+        let chain = Chain::new(&points, true);
+        let mut skipped = 0;
+        for k in 0..200 {
+            let s = 0.031 * f64::from(k);
+            let r = 200.0 + [-9.0, -1.0, 0.0, 1e-9, 5.0, 11.0][k as usize % 6];
+            let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
+            for j in 0..403 {
+                let dir = Vec2::from_angle(f64::from(j) / 64.0);
+                skipped += blocks_skip_only_skipped_segments(&chain, centre, dir, 12.0);
+            }
+        }
+        assert!(skipped > 200 * 403, "{skipped}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines and rays (origins on vertices among them): a block is skipped only
+        /// where each of its segments would be.
+        #[test]
+        fn blocks_are_skipped_only_where_their_segments_are(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            closed in any::<bool>(),
+            centre in (-30.0..30.0f64, -30.0..30.0f64),
+            on_vertex in any::<bool>(),
+            angles in proptest::collection::vec(-PI..PI, 1..16),
+            range in 0.1..30.0f64,
+        ) {
+            let mut points: Vec<Vec2> = raw
+                .iter()
+                .map(|&(x, y, grid)| if grid { Vec2::new(x.round(), y.round()) } else { Vec2::new(x, y) })
+                .collect();
+            points.dedup();
+            if points.len() < 2 || (closed && points.len() < 3) || points.first() == points.last() {
+                return Ok(());
+            }
+            let chain = Chain::new(&points, closed);
+            let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
+            for a in angles {
+                blocks_skip_only_skipped_segments(&chain, centre, Vec2::from_angle(a), range);
+            }
+        }
     }
 
     proptest! {
