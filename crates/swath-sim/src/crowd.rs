@@ -634,11 +634,19 @@ impl NearLists {
         self.starts.push(0);
         for me in robots {
             let centre = bodies.get(me).map_or(Vec2::new(f64::NAN, f64::NAN), |b| b.0);
+            let start = self.entries.len();
             grid.for_each_near(bodies, centre, reach, |j| {
                 if j != me {
                     self.entries.push(j as u32);
                 }
             });
+            // Nearest first: a ray that hits a near body then skips the farther ones by a
+            // bound, without their exact test (the order changes no reading).
+            let distance = |j: &u32| {
+                let d = bodies[*j as usize].0 - centre;
+                d.dot(d)
+            };
+            self.entries[start..].sort_unstable_by(|i, j| distance(i).total_cmp(&distance(j)));
             self.starts.push(self.entries.len() as u32);
         }
     }
