@@ -12,10 +12,12 @@
 //! # A period in phases
 //!
 //! 1. **Snapshot**: every robot's body `(centre, radius)` as it starts the period, in world
-//!    order, and a [`BodyGrid`] of them (rebuilt every period).
+//!    order, and a [`BodyGrid`] of them, rebuilt when an epoch of the near lists begins (no
+//!    body has moved far since the last: a few dozen periods; see `Crowd::hold_lists`).
 //! 2. **Sense, control and move**, formation by formation, in parallel on the current rayon
 //!    pool: each ring sees the wall and the bodies of the snapshot within its reach (through
-//!    the grid; its own body excepted), each formation computes its commands, ground truth and
+//!    its robot's list of the bodies near it, made from the grid once an epoch; its own body
+//!    excepted), each formation computes its commands, ground truth and
 //!    metrics exactly as alone, keeps the view of its rows, then moves (arcs, wall stops,
 //!    contacts within the formation). A formation reads nothing of the others but the
 //!    snapshot, so its move need not wait for the others' control: one parallel phase a period
@@ -27,7 +29,8 @@
 //! 4. **Contacts across formations**, from the new snapshot (which is the next period's): a
 //!    pair of robots of different formations that begins to overlap is an event
 //!    `robot_collision:<j>` of the lower-numbered robot and counts in
-//!    [`CrowdMetrics::cross_formation_collisions`]. Bodies are not pushed apart.
+//!    [`CrowdMetrics::cross_formation_collisions`] (searched among each formation's candidates
+//!    of the epoch). Bodies are not pushed apart.
 //!
 //! Nothing a formation computes depends on how the formations are spread over threads, and
 //! events reach the observer in a fixed order, so a crowd gives the same bytes on any number
@@ -185,6 +188,11 @@ pub struct Crowd {
     lists_hold: bool,
     /// Whether the snapshot began the epoch (the lists are built from it).
     epoch_began: bool,
+    /// Whether `grid` is of the snapshot (else of the one that began the epoch).
+    grid_fresh: bool,
+    /// Per formation, the bodies of other formations that may touch one of its robots in this
+    /// epoch (world indices; [`Crowd::contact_candidates`]), while the lists hold.
+    candidates: Vec<Vec<u32>>,
     /// Scratch for the observer's view: every robot's row and errors.
     rows: Vec<RobotRow>,
     errors: Vec<ErrorRow>,
@@ -305,6 +313,8 @@ impl Crowd {
             epoch: 0,
             lists_hold: false,
             epoch_began: false,
+            grid_fresh: false,
+            candidates: Vec::new(),
             rows: Vec::with_capacity(robots),
             errors: Vec::with_capacity(robots),
             contacts: Vec::new(),
@@ -363,6 +373,11 @@ impl Crowd {
     /// it inside `ThreadPool::install` to choose the threads); with one thread, in order.
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
         let t = self.time();
+        // A formation without this epoch's lists asks the grid: then it must be of the snapshot.
+        if !self.grid_fresh && self.members.iter().any(|m| m.near.epoch != Some(self.epoch)) {
+            self.grid.rebuild(&self.bodies, self.cell);
+            self.grid_fresh = true;
+        }
         let wall = self.wall.as_ref();
         let (bodies, grid) = (&self.bodies, &self.grid);
         let (epoch, skin) = (self.lists_hold.then_some(self.epoch), self.skin);
@@ -432,8 +447,10 @@ impl Crowd {
         }
     }
 
-    /// Every robot's body as it is now, and the grid of them; the lists' epoch goes on while
-    /// they hold ([`Crowd::hold_lists`]).
+    /// Every robot's body as it is now; the lists' epoch goes on while they hold
+    /// ([`Crowd::hold_lists`]), else a new one begins with a grid of the bodies (which the
+    /// epoch's lists and contact candidates are found in; [`Crowd::step`] rebuilds it for a
+    /// formation without lists).
     fn snapshot(&mut self) {
         self.bodies.clear();
         for m in &self.members {
@@ -441,15 +458,58 @@ impl Crowd {
             self.bodies
                 .extend(f.rows().iter().zip(f.radii()).map(|(r, &radius)| (r.pose.position(), radius)));
         }
-        self.grid.rebuild(&self.bodies, self.cell);
         self.epoch_began = !self.hold_lists();
+        self.grid_fresh = self.epoch_began;
         if self.epoch_began {
+            self.grid.rebuild(&self.bodies, self.cell);
             self.anchor.clear();
             self.anchor.extend(self.bodies.iter().map(|&(c, _)| c));
             self.epoch += 1;
             // The slack condition of `hold_lists`, for this epoch.
             self.lists_hold = self.skin.is_finite() && 8.0 * self.grid.max_slack(self.reach) < self.skin;
+            if self.lists_hold {
+                self.contact_candidates();
+            }
         }
+    }
+
+    /// Each formation's contact candidates for the epoch that begins: the bodies of other
+    /// formations within `h + 2 r_max + skin` of the centre `c` of the box of its (finite)
+    /// centres, `h` the box's half-diagonal (with the slack of
+    /// [`Crowd::alone_in_its_neighbourhood`]).
+    ///
+    /// Why they are all. While the epoch lasts every body stays within `3·skin/8` of where it
+    /// began ([`Crowd::hold_lists`]). A body `j` in contact with robot `i` of the formation then
+    /// has `|p_j − p_i| < r_i + r_j ≤ 2 r_max`, so at the epoch's start
+    /// `|p_j − c| < h + 2 r_max + 3·skin/4` (`|p_i − c| ≤ h` for a centre finite then; a centre
+    /// NaN then fails the hold, and is in contact with nothing now: the contact test is false
+    /// for NaN), within the query's reach, which the grid misses nothing of.
+    fn contact_candidates(&mut self) {
+        let mut candidates = core::mem::take(&mut self.candidates);
+        candidates.resize_with(self.robots_of.len(), Vec::new);
+        for (k, list) in candidates.iter_mut().enumerate() {
+            list.clear();
+            let own = &self.bodies[self.robots_of[k].clone()];
+            let inf = f64::INFINITY;
+            let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
+            for &(p, _) in own {
+                (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(p.x), lo.y.min(p.y), hi.x.max(p.x), hi.y.max(p.y));
+            }
+            if !(lo.is_finite() && hi.is_finite()) {
+                continue; // no finite centre: no contact
+            }
+            let centre = (lo + hi) * 0.5;
+            let half_diagonal = ((hi - lo) * 0.5).norm();
+            let size = lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs());
+            let reach = (half_diagonal + 2.0 * self.max_radius + self.skin) * (1.0 + 1e-9) + 1e-9 * size;
+            let formation_of = &self.formation_of;
+            self.grid.for_each_near(&self.bodies, centre, reach, |j| {
+                if formation_of[j] as usize != k {
+                    list.push(j as u32);
+                }
+            });
+        }
+        self.candidates = candidates;
     }
 
     /// The margin of the near lists, per unit of the longest reach: a ring's list holds the
@@ -492,7 +552,24 @@ impl Crowd {
     fn cross_formation_contacts(&mut self, t: f64, observer: &mut dyn Observer) -> Result<(), SimError> {
         let mut now = core::mem::take(&mut self.contacts_now);
         now.clear();
-        for k in 0..self.robots_of.len() {
+        if self.lists_hold {
+            // Each pair from its lower-numbered robot, among its formation's candidates.
+            let bodies = &self.bodies;
+            for (k, list) in self.candidates.iter().enumerate() {
+                for i in self.robots_of[k].clone().filter(|_| !list.is_empty()) {
+                    let (p, radius) = bodies[i];
+                    for &j in list {
+                        let j = j as usize;
+                        let (q, other) = bodies[j];
+                        let reach = radius + other;
+                        if j > i && !clearly_farther(p - q, reach) && (p - q).norm() < reach {
+                            now.push((i, j));
+                        }
+                    }
+                }
+            }
+        }
+        for k in (0..self.robots_of.len()).filter(|_| !self.lists_hold) {
             if self.alone_in_its_neighbourhood(k) {
                 continue;
             }
@@ -744,10 +821,17 @@ mod tests {
     }
 
     /// An intruding pair driving through formation 0 of W2 (its bodies in and out of the rings,
-    /// the lists' epochs turning over): with the near lists, every period's poses, commands,
-    /// errors and events are those of the grid's queries, bit for bit.
+    /// the lists' epochs turning over), between two of its robots or through one: with the near
+    /// lists and contact candidates, every period's poses, commands, errors and events (contacts
+    /// across formations among them) are those of the grid's queries, bit for bit.
     #[test]
     fn near_lists_give_the_grid_queries_bits() {
+        for x in [214.0, 213.4] {
+            near_lists_give_the_grid_queries_bits_with_an_intruder_at(x);
+        }
+    }
+
+    fn near_lists_give_the_grid_queries_bits_with_an_intruder_at(x: f64) {
         let steps = 600;
         let intruder = || {
             let text = format!(
@@ -758,7 +842,7 @@ dt = 0.01
 seed = 0
 [leader]
 mode = "scripted"
-start = [214.0, 8.0, {phi:?}]
+start = [{x:?}, 8.0, {phi:?}]
 commands = [[0.0, 1.0, 0.0]]
 [formation]
 followers = 1
@@ -812,6 +896,9 @@ range = {{ mounts = [0.0, 1.5707963267948966, -1.5707963267948966, 3.14159265358
         }
         assert_eq!(seen_with.0, seen_without.0);
         assert_eq!(seen_with.1, seen_without.1);
+        assert_eq!(with.metrics(), without.metrics());
+        // Contacts across formations (its bodies and theirs overlap on the way through).
+        assert!(with.metrics().cross_formation_collisions > 0, "{x}");
         // The lists were used in nearly every period, over several epochs.
         assert!(held >= steps - 1 && with.epoch >= 4, "{held} {}", with.epoch);
     }
