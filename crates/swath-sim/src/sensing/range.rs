@@ -497,11 +497,8 @@ struct DiscFromOrigin {
     w: Vec2,
     /// `|w|²`, length unit squared.
     w_sq: f64,
-    /// The disc's radius, length unit, and its square.
+    /// The disc's radius, length unit.
     radius: f64,
-    radius_sq: f64,
-    /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
-    clearly_outside: bool,
     /// A bound on `w·d` (length unit) above which the ray along `d` passes beside the disc or
     /// heads away ([`DiscFromOrigin::wide_of`]); +∞ where no such bound is kept.
     wide_above: f64,
@@ -518,14 +515,17 @@ impl DiscFromOrigin {
         } else {
             f64::INFINITY
         };
-        DiscFromOrigin {
-            w,
-            w_sq,
-            radius,
-            radius_sq,
-            clearly_outside: w_sq > radius_sq * (1.0 + 1e-12),
-            wide_above,
-        }
+        DiscFromOrigin { w, w_sq, radius, wide_above }
+    }
+
+    /// `r²`, length unit squared.
+    fn radius_sq(&self) -> f64 {
+        self.radius * self.radius
+    }
+
+    /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
+    fn clearly_outside(&self) -> bool {
+        self.w_sq > self.radius_sq() * (1.0 + 1e-12)
     }
 
     /// Whether the ray along the unit direction `dir` surely misses, by one dot product: when
@@ -552,7 +552,7 @@ impl DiscFromOrigin {
     /// is `None`). Most rays of a ring miss most discs this way.
     fn surely_missed_along(&self, dir: Vec2) -> bool {
         let w = self.w;
-        if !self.clearly_outside {
+        if !self.clearly_outside() {
             return false;
         }
         let b = w.dot(dir);
@@ -560,7 +560,7 @@ impl DiscFromOrigin {
             return true;
         }
         let h = w - dir * b;
-        self.radius_sq - h.dot(h) < 0.0
+        self.radius_sq() - h.dot(h) < 0.0
     }
 
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
@@ -579,7 +579,7 @@ impl DiscFromOrigin {
             return None; // outside and heading away (or tangent going away)
         }
         let h = w - dir * b;
-        let disc = self.radius_sq - h.dot(h);
+        let disc = self.radius_sq() - h.dot(h);
         if disc < 0.0 {
             return None;
         }
