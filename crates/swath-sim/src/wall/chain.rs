@@ -377,6 +377,9 @@ impl Chain {
     ///
     /// The ray starts `snap` behind `origin`: segments through the origin (within the on-wall
     /// band) are then ahead of the start, found by the BVH, and reported at distance 0.
+    // Not inlined into `Wall::cast_ray_near`, whose other shapes' casts (W1's ellipse) then
+    // pay for its traversal's registers: +10 instructions a ray there.
+    #[inline(never)]
     pub(super) fn cast_ray(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         let snap = self.snap;
         let start = origin - dir * snap;
