@@ -639,6 +639,9 @@ impl Formation {
 
     /// The rings of this period: each sees `wall` (unless it is surely out of reach) and, if it
     /// detects robots, the bodies of `neighbours` but its own.
+    // Not inlined: in `sense_and_control` its crowd branch cost the formations alone (W1, W3)
+    // a few instructions a period in register moves (W3 +0.6 % inlined, +0.3 % not).
+    #[inline(never)]
     fn measure_rings(&mut self, wall: Option<&Wall>, neighbours: Neighbours<'_>) {
         if let Neighbours::Own = neighbours {
             self.bodies.clear();
