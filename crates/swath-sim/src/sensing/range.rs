@@ -196,8 +196,9 @@ impl RayWorld<'_> {
                 Some(discs) => {
                     let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
                     for d in discs {
-                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test.
-                        if d.w_sq <= farther && !d.surely_missed_along(dir) {
+                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test
+                        // (most discs by its cheaper stand-in, `DiscFromOrigin::wide_of`).
+                        if d.w_sq <= farther && !d.wide_of(dir) && !d.surely_missed_along(dir) {
                             best = nearer(best, d.cast(dir));
                             farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
                         }
@@ -391,10 +392,7 @@ impl BodyGrid {
         reach: f64,
         mut visit: impl FnMut(usize),
     ) {
-        if self.entries.is_empty() || reach.is_nan() || reach < 0.0 || !centre.is_finite() {
-            return;
-        }
-        let slack = 1e-9 * (reach + self.max_radius + centre.x.abs() + centre.y.abs());
+        let Some(slack) = self.slack(centre, reach) else { return };
         let wide = reach + self.max_radius + slack;
         let (x0, y0) =
             ((centre.x - wide - self.origin.x) / self.cell, (centre.y - wide - self.origin.y) / self.cell);
@@ -410,15 +408,61 @@ impl BodyGrid {
             // A row's cells c0..=c1 are one run of `entries`.
             let run = self.starts[first + c0] as usize..self.starts[first + c1 + 1] as usize;
             for &i in &self.entries[run] {
-                let Some(&(c, r)) = bodies.get(i as usize) else { continue };
-                let d = c - centre;
-                let limit = reach + r + slack;
-                if d.dot(d) <= limit * limit {
+                if within(bodies, i as usize, centre, reach, slack) {
                     visit(i as usize);
                 }
             }
         }
     }
+
+    /// [`BodyGrid::for_each_near`]'s visits among the bodies `listed` (indices in `bodies`), in
+    /// the list's order: the bodies of `listed` that it would visit, by the same test. When
+    /// `listed` holds every body `for_each_near` visits (a list of a wider query, kept while
+    /// the bodies move less than its margin), these are exactly its visits, in another order.
+    pub fn for_each_listed_near(
+        &self,
+        bodies: &[(Vec2, f64)],
+        listed: &[u32],
+        centre: Vec2,
+        reach: f64,
+        mut visit: impl FnMut(usize),
+    ) {
+        let Some(slack) = self.slack(centre, reach) else { return };
+        for &i in listed {
+            if within(bodies, i as usize, centre, reach, slack) {
+                visit(i as usize);
+            }
+        }
+    }
+
+    /// The rounding slack of a query of [`BodyGrid::for_each_near`] (length unit), or `None`
+    /// when it visits nothing: an empty grid, a NaN or negative `reach`, a non-finite centre.
+    fn slack(&self, centre: Vec2, reach: f64) -> Option<f64> {
+        if self.entries.is_empty() || reach.is_nan() || reach < 0.0 || !centre.is_finite() {
+            return None;
+        }
+        Some(1e-9 * (reach + self.max_radius + centre.x.abs() + centre.y.abs()))
+    }
+
+    /// The most [`BodyGrid::for_each_near`]'s slack can be for a reach of at most `reach` from
+    /// a centre within the bodies' box (length unit; +∞ for an empty grid).
+    pub fn max_slack(&self, reach: f64) -> f64 {
+        if self.entries.is_empty() {
+            return f64::INFINITY;
+        }
+        let far = Vec2::new(self.origin.x.abs(), self.origin.y.abs())
+            + Vec2::new(self.columns as f64, self.rows as f64) * self.cell;
+        1e-9 * (reach + self.max_radius + far.x + far.y)
+    }
+}
+
+/// The test of [`BodyGrid::for_each_near`] for body `i` of `bodies`: `|c − centre| ≤ reach + r`
+/// with `slack` (false for a body not in `bodies`).
+fn within(bodies: &[(Vec2, f64)], i: usize, centre: Vec2, reach: f64, slack: f64) -> bool {
+    let Some(&(c, r)) = bodies.get(i) else { return false };
+    let d = c - centre;
+    let limit = reach + r + slack;
+    d.dot(d) <= limit * limit
 }
 
 /// Distance along the ray `origin + t·dir` (`dir` a unit vector), `t >= 0`, to the first point
@@ -453,11 +497,11 @@ struct DiscFromOrigin {
     w: Vec2,
     /// `|w|²`, length unit squared.
     w_sq: f64,
-    /// The disc's radius, length unit, and its square.
+    /// The disc's radius, length unit.
     radius: f64,
-    radius_sq: f64,
-    /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
-    clearly_outside: bool,
+    /// A bound on `w·d` (length unit) above which the ray along `d` passes beside the disc or
+    /// heads away ([`DiscFromOrigin::wide_of`]); +∞ where no such bound is kept.
+    wide_above: f64,
 }
 
 impl DiscFromOrigin {
@@ -465,7 +509,42 @@ impl DiscFromOrigin {
     fn new(origin: Vec2, centre: Vec2, radius: f64) -> DiscFromOrigin {
         let w = origin - centre;
         let (w_sq, radius_sq) = (w.dot(w), radius * radius);
-        DiscFromOrigin { w, w_sq, radius, radius_sq, clearly_outside: w_sq > radius_sq * (1.0 + 1e-12) }
+        // Where the origin is well outside (see `wide_of`): −√(|w|² − r²), shrunk by 10⁻⁹.
+        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
+            -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9)
+        } else {
+            f64::INFINITY
+        };
+        DiscFromOrigin { w, w_sq, radius, wide_above }
+    }
+
+    /// `r²`, length unit squared.
+    fn radius_sq(&self) -> f64 {
+        self.radius * self.radius
+    }
+
+    /// `|w|² > r²·(1 + 10⁻¹²)`: the origin is outside the disc for certain ([`ray_disc`]).
+    fn clearly_outside(&self) -> bool {
+        self.w_sq > self.radius_sq() * (1.0 + 1e-12)
+    }
+
+    /// Whether the ray along the unit direction `dir` surely misses, by one dot product: when
+    /// `b = w·dir` exceeds `wide_above`, [`DiscFromOrigin::surely_missed_along`] holds (so a
+    /// miss is decided as before, only sooner); most rays of a ring miss most discs this way.
+    ///
+    /// Why. `wide_above` is finite only when the computed `|w|²` (`W`) and `r²` (`R`) have
+    /// `W(1 − 10⁻⁵) > R`, so the origin is clearly outside. Write `ε = 2⁻⁵³` and `K = √(W − R)`.
+    /// If `b ≥ 0`, the first test misses. Else `|b| < K(1 − 10⁻⁹)`, and with `h = w − dir·b` as
+    /// `surely_missed_along` computes it from the same `b` (the same bits): the exact
+    /// `|w − dir·b|²` is `|w|² − b²(2 − |dir|²) − 2bδ` with `δ = w·dir − b`, `|δ| ≤ 3ε|w|` and
+    /// `||dir|² − 1| ≤ 5ε`, so at least `|w|² − b² − 11ε|w|²`; rounding `h` and `h·h` costs at
+    /// most another `12ε|w|²`, and `W ≤ |w|²(1 + 2ε)`. So the computed `h·h` is at least
+    /// `W − K²(1 − 10⁻⁹)² − 25ε W ≥ R + 2·10⁻⁹(W − R) − 25ε W − 10⁻¹⁸W > R`, since
+    /// `W − R > 10⁻⁵W` makes `2·10⁻⁹(W − R) > 2·10⁻¹⁴ W`, far above `25ε W ≈ 2.8·10⁻¹⁵ W`.
+    /// Then `r² − h·h < 0` (the sign of a difference survives rounding): the first test
+    /// misses. A NaN `b` compares false: the first test decides, as before.
+    fn wide_of(&self, dir: Vec2) -> bool {
+        self.w.dot(dir) > self.wide_above
     }
 
     /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
@@ -473,7 +552,7 @@ impl DiscFromOrigin {
     /// is `None`). Most rays of a ring miss most discs this way.
     fn surely_missed_along(&self, dir: Vec2) -> bool {
         let w = self.w;
-        if !self.clearly_outside {
+        if !self.clearly_outside() {
             return false;
         }
         let b = w.dot(dir);
@@ -481,7 +560,7 @@ impl DiscFromOrigin {
             return true;
         }
         let h = w - dir * b;
-        self.radius_sq - h.dot(h) < 0.0
+        self.radius_sq() - h.dot(h) < 0.0
     }
 
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
@@ -500,7 +579,7 @@ impl DiscFromOrigin {
             return None; // outside and heading away (or tangent going away)
         }
         let h = w - dir * b;
-        let disc = self.radius_sq - h.dot(h);
+        let disc = self.radius_sq() - h.dot(h);
         if disc < 0.0 {
             return None;
         }
@@ -1014,6 +1093,38 @@ mod tests {
                 let cast = world.cast(pose.position(), pose.phi + m.angle, range, true);
                 let reading = ring.readings()[k].map(|r| r.range);
                 prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+
+        /// `DiscFromOrigin::wide_of` decides only misses `surely_missed_along` decides too, on
+        /// rays tangent to the disc to within a few ulps, on either side, from near the rim to
+        /// far away, where its bound is tightest.
+        #[test]
+        fn wide_of_implies_surely_missed(
+            centre in (-50.0..50.0f64, -50.0..50.0f64),
+            radius in prop_oneof![1e-6..1e-3f64, 0.01..3.0f64],
+            distance in prop_oneof![1.0..1.000_02f64, 1.000_02..1.01f64, 1.01..1e4f64],
+            bearing in -PI..PI,
+            side in prop_oneof![Just(-1.0), Just(1.0)],
+            nudge in -64i64..64,
+            scale in prop_oneof![Just(0.0), Just(1e-15), Just(1e-12), Just(1e-9)],
+        ) {
+            let centre = Vec2::new(centre.0, centre.1);
+            let origin = centre + Vec2::from_angle(bearing) * (radius * distance);
+            let disc = DiscFromOrigin::new(origin, centre, radius);
+            // The tangent's direction from the origin, turned by `nudge` steps of `scale`.
+            let to_centre = centre - origin;
+            let half = libm::asin((radius / to_centre.norm()).min(1.0));
+            let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
+            let dir = Vec2::from_angle(angle);
+            if disc.wide_of(dir) {
+                prop_assert!(disc.surely_missed_along(dir));
+                prop_assert_eq!(disc.cast(dir), None);
+                prop_assert_eq!(ray_disc(origin, dir, centre, radius), None);
             }
         }
     }
