@@ -706,6 +706,19 @@ mod tests {
         assert!(skipped > 200 * 403, "{skipped}");
     }
 
+    /// The vertices of a random chain: points as drawn, or rounded to the unit grid where
+    /// flagged (axis-aligned segments, boxes with a side of 0), repeats removed; `None` where they
+    /// make no chain for the tests (too few, or the ends the same point).
+    fn polyline(raw: &[(f64, f64, bool)], closed: bool) -> Option<Vec<Vec2>> {
+        let mut points: Vec<Vec2> = raw
+            .iter()
+            .map(|&(x, y, grid)| if grid { Vec2::new(x.round(), y.round()) } else { Vec2::new(x, y) })
+            .collect();
+        points.dedup();
+        let no_chain = points.len() < 2 || (closed && points.len() < 3) || points.first() == points.last();
+        (!no_chain).then_some(points)
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -720,14 +733,7 @@ mod tests {
             angles in proptest::collection::vec(-PI..PI, 1..16),
             range in 0.1..30.0f64,
         ) {
-            let mut points: Vec<Vec2> = raw
-                .iter()
-                .map(|&(x, y, grid)| if grid { Vec2::new(x.round(), y.round()) } else { Vec2::new(x, y) })
-                .collect();
-            points.dedup();
-            if points.len() < 2 || (closed && points.len() < 3) || points.first() == points.last() {
-                return Ok(());
-            }
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
             let chain = Chain::new(&points, closed);
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
             for a in angles {
@@ -750,14 +756,7 @@ mod tests {
             on_vertex in any::<bool>(),
             half_width in prop_oneof![Just(0.0), 0.0..1.0f64, 0.0..40.0f64],
         ) {
-            let mut points: Vec<Vec2> = raw
-                .iter()
-                .map(|&(x, y, grid)| if grid { Vec2::new(x.round(), y.round()) } else { Vec2::new(x, y) })
-                .collect();
-            points.dedup();
-            if points.len() < 2 || (closed && points.len() < 3) || points.first() == points.last() {
-                return Ok(());
-            }
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
             let chain = Chain::new(&points, closed);
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
             let (grid, bvh) = both(&chain, centre, half_width);
