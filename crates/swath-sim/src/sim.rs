@@ -975,7 +975,8 @@ impl Formation {
     /// exact distance. Any lower bound on the distance keeps the metrics exact (they only
     /// compare it with the minimum), and so does the collision check (`blocks`).
     fn moved_at_most(v: Vec2) -> f64 {
-        libm::sqrt(v.dot(v)) * (1.0 + f64::EPSILON / 4.0)
+        // 1 + 2⁻⁵⁰ (`f64::EPSILON` is 2⁻⁵²; 1 + 2⁻⁵⁴ would round to 1 and enlarge nothing).
+        libm::sqrt(v.dot(v)) * (1.0 + 4.0 * f64::EPSILON)
     }
 
     /// Metrics so far.
@@ -1351,6 +1352,12 @@ mod tests {
             prop_assert!(bound >= v.norm() - WALL_BOUND_SLACK, "{:?}: {} < {}", v, bound, v.norm());
             if v.x.abs().max(v.y.abs()) > 1e-150 {
                 prop_assert!(bound >= v.norm(), "{:?}: {} < {}", v, bound, v.norm());
+            }
+            // The enlargement is one: the bound is above the bare root wherever that is a
+            // normal number.
+            let root = libm::sqrt(v.dot(v));
+            if root.is_normal() {
+                prop_assert!(bound > root, "{:?}: {} not above {}", v, bound, root);
             }
         }
     }
