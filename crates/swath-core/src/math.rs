@@ -103,6 +103,14 @@ impl Vec2 {
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite()
     }
+
+    /// True when both components have the same bits as `other`'s: unlike `==`, this tells −0
+    /// from 0 (whose sines and quotients differ), so a computation from one gives the bits of
+    /// the same computation from the other.
+    #[inline]
+    pub fn same_bits(self, other: Vec2) -> bool {
+        self.x.to_bits() == other.x.to_bits() && self.y.to_bits() == other.y.to_bits()
+    }
 }
 
 /// A rotation by a fixed angle, its sine and cosine computed once: [`Vec2::rotated`] and
@@ -230,6 +238,12 @@ impl Pose {
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.phi.is_finite()
     }
+
+    /// True when every component has the same bits as `other`'s ([`Vec2::same_bits`]).
+    #[inline]
+    pub fn same_bits(self, other: Pose) -> bool {
+        self.position().same_bits(other.position()) && self.phi.to_bits() == other.phi.to_bits()
+    }
 }
 
 /// Wraps an angle to (−π, π]. The one wrapping function of the project.
@@ -339,6 +353,21 @@ mod tests {
 
     /// `angle_and_opposite` gives the bits of `atan2` for the vector and its opposite, over
     /// every quadrant, the axes, the special values and ratios around its `2^±64` cut-offs.
+    /// `same_bits` is equality of the bits: −0 is not 0, a NaN is itself, and each component
+    /// counts.
+    #[test]
+    fn same_bits_tells_the_zeros_apart() {
+        let v = Vec2::new(0.0, 1.5);
+        assert!(v.same_bits(Vec2::new(0.0, 1.5)));
+        assert!(!v.same_bits(Vec2::new(-0.0, 1.5)) && v == Vec2::new(-0.0, 1.5));
+        assert!(!v.same_bits(Vec2::new(0.0, 1.5000000000000002)));
+        assert!(Vec2::new(f64::NAN, 0.0).same_bits(Vec2::new(f64::NAN, 0.0)));
+        let p = Pose::new(1.0, 2.0, 0.0);
+        assert!(p.same_bits(Pose::new(1.0, 2.0, 0.0)));
+        assert!(!p.same_bits(Pose::new(1.0, 2.0, -0.0)));
+        assert!(!p.same_bits(Pose::new(1.0, -2.0, 0.0)));
+    }
+
     #[test]
     fn angle_and_opposite_match_atan2() {
         let specials = [

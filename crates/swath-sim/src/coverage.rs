@@ -305,7 +305,7 @@ impl Coverage {
         self.total_path_length += (to.position() - from.position()).norm();
         let [a, b] = match self.last_ends.get(robot).copied().flatten() {
             // The same pose (bit for bit) has the same ends.
-            Some((pose, ends)) if same_bits(pose, from) => ends,
+            Some((pose, ends)) if pose.same_bits(from) => ends,
             _ => self.tool_ends(from),
         };
         let [d, e] = self.tool_ends(to);
@@ -535,11 +535,6 @@ fn convex_hull(mut p: [Vec2; 4]) -> ([Vec2; 8], usize) {
         len -= 1;
     }
     (hull, len)
-}
-
-/// Whether two poses are the same bit for bit (`==` would take −0 for 0, whose sines differ).
-fn same_bits(a: Pose, b: Pose) -> bool {
-    (a.x.to_bits(), a.y.to_bits(), a.phi.to_bits()) == (b.x.to_bits(), b.y.to_bits(), b.phi.to_bits())
 }
 
 /// Rows handled together by [`rasterise_convex`] (a stack buffer of their intervals): a tool

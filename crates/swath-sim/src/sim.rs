@@ -1136,9 +1136,8 @@ struct SweepEntry {
 /// positions give the same axis and keys, and the kept order is already sorted by them, which
 /// a stable sort leaves as it is.
 fn sort_along_wider_axis<'a>(sweep: &'a mut Vec<SweepEntry>, rows: &[RobotRow]) -> &'a [SweepEntry] {
-    let same_bits = |a: Vec2, b: Vec2| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits();
     if sweep.len() == rows.len()
-        && sweep.iter().all(|e| rows.get(e.robot).is_some_and(|r| same_bits(e.position, r.pose.position())))
+        && sweep.iter().all(|e| rows.get(e.robot).is_some_and(|r| e.position.same_bits(r.pose.position())))
     {
         return sweep;
     }

@@ -267,7 +267,7 @@ impl NearWall<'_> {
     /// is `seen_from(origin).cast_ray(dir, max_range)`.
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         if let Some(conic) = &self.conic
-            && same_bits(origin, conic.origin())
+            && origin.same_bits(conic.origin())
             && dir.is_finite()
             && !(max_range.is_nan() || max_range < 0.0)
         {
@@ -294,12 +294,6 @@ fn beyond_far(v: Vec2) -> bool {
         return false;
     }
     v.norm() > FAR
-}
-
-/// Whether `a` and `b` have the same bits (so that every operation on them gives the same bits:
-/// unlike `==`, which has `0.0 == -0.0`).
-fn same_bits(a: Vec2, b: Vec2) -> bool {
-    a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits()
 }
 
 /// Centre and radius of a circle enclosing a validated shape.

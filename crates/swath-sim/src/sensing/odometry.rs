@@ -99,11 +99,7 @@ impl Odometry {
         world_step: (Integration, Pose, Pose),
     ) -> Pose {
         let (integration, from, to) = world_step;
-        let same_bits = |a: f64, b: f64| a.to_bits() == b.to_bits();
-        let at_from = same_bits(self.pose.x, from.x)
-            && same_bits(self.pose.y, from.y)
-            && same_bits(self.pose.phi, from.phi);
-        if self.params.is_ideal() && integration == self.integration && at_from {
+        if self.params.is_ideal() && integration == self.integration && self.pose.same_bits(from) {
             // `update` would take `integration.step(from, applied.v, applied.omega, dt)`: `to`.
             self.pose = to;
             return to;
