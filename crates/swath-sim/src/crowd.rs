@@ -475,8 +475,7 @@ impl Crowd {
 
     /// Each formation's contact candidates for the epoch that begins: the bodies of other
     /// formations within `h + 2 r_max + skin` of the centre `c` of the box of its (finite)
-    /// centres, `h` the box's half-diagonal (with the slack of
-    /// [`Crowd::alone_in_its_neighbourhood`]).
+    /// centres, `h` the box's half-diagonal (with its slack: [`Crowd::round_formation`]).
     ///
     /// Why they are all. While the epoch lasts every body stays within `3·skin/8` of where it
     /// began ([`Crowd::hold_lists`]). A body `j` in contact with robot `i` of the formation then
@@ -489,19 +488,9 @@ impl Crowd {
         candidates.resize_with(self.robots_of.len(), Vec::new);
         for (k, list) in candidates.iter_mut().enumerate() {
             list.clear();
-            let own = &self.bodies[self.robots_of[k].clone()];
-            let inf = f64::INFINITY;
-            let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
-            for &(p, _) in own {
-                (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(p.x), lo.y.min(p.y), hi.x.max(p.x), hi.y.max(p.y));
-            }
-            if !(lo.is_finite() && hi.is_finite()) {
+            let Some((centre, reach)) = self.round_formation(k, self.skin) else {
                 continue; // no finite centre: no contact
-            }
-            let centre = (lo + hi) * 0.5;
-            let half_diagonal = ((hi - lo) * 0.5).norm();
-            let size = lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs());
-            let reach = (half_diagonal + 2.0 * self.max_radius + self.skin) * (1.0 + 1e-9) + 1e-9 * size;
+            };
             let formation_of = &self.formation_of;
             self.grid.for_each_near(&self.bodies, centre, reach, |j| {
                 if formation_of[j] as usize != k {
@@ -604,34 +593,48 @@ impl Crowd {
     /// `k`'s robots in the snapshot, for certain; one grid query round the formation, where a
     /// search from each of its robots makes one each.
     ///
-    /// Why it is safe. With `c` the centre of the box of the formation's centres and `h` its
-    /// half-diagonal, every robot `i` of it has `|p_i − c| ≤ h`; a body `j` in contact with one
-    /// has `|p_i − p_j| < r_i + r_j ≤ 2 r_max`, so `|p_j − c| < h + 2 r_max`. The query's reach
-    /// exceeds that by a relative 10⁻⁹ and 10⁻⁹ of the coordinates' size (far above the rounding
-    /// of `c`, `h` and of the contact test's `p_i − p_j`, a few ulps of those), and the grid
-    /// misses no body within reach ([`BodyGrid::for_each_near`]): a body of another formation
-    /// that could be in contact is found, and the formation is not alone.
+    /// Why it is safe. A body `j` in contact with robot `i` of the formation has
+    /// `|p_i − p_j| < r_i + r_j ≤ 2 r_max`, so it is within the reach of
+    /// [`Crowd::round_formation`] (margin 0) from its centre, and the grid misses no body within
+    /// reach ([`BodyGrid::for_each_near`]): a body of another formation that could be in contact
+    /// is found, and the formation is not alone.
     fn alone_in_its_neighbourhood(&self, k: usize) -> bool {
         let Some(own) = self.bodies.get(self.robots_of[k].clone()) else { return false };
-        let inf = f64::INFINITY;
-        let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
-        for &(p, _) in own {
-            (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(p.x), lo.y.min(p.y), hi.x.max(p.x), hi.y.max(p.y));
-        }
-        // NaN centres are skipped by min and max: then search from every robot.
-        if !(lo.is_finite() && hi.is_finite()) || own.iter().any(|(p, _)| !p.is_finite()) {
+        // The box skips NaN centres: with one, search from every robot.
+        if own.iter().any(|(p, _)| !p.is_finite()) {
             return false;
         }
-        let centre = (lo + hi) * 0.5;
-        let half_diagonal = ((hi - lo) * 0.5).norm();
-        let size = lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs());
-        let reach = (half_diagonal + 2.0 * self.max_radius) * (1.0 + 1e-9) + 1e-9 * size;
+        let Some((centre, reach)) = self.round_formation(k, 0.0) else { return false };
         let mut alone = true;
         let formation_of = &self.formation_of;
         self.grid.for_each_near(&self.bodies, centre, reach, |j| {
             alone &= formation_of[j] as usize == k;
         });
         alone
+    }
+
+    /// A query round formation `k` for bodies that may touch one of its robots: the centre `c`
+    /// of the box of its finite centres, and the reach `h + 2 r_max + margin` (`h` the box's
+    /// half-diagonal) enlarged by a relative 10⁻⁹ and 10⁻⁹ of the coordinates' size, far above
+    /// the rounding of `c`, `h` and of a contact test's `p_i − p_j`; `None` without a finite
+    /// centre. Every robot `i` of it has `|p_i − c| ≤ h`, so a body within `2 r_max + margin` of
+    /// one is within the reach of `c`.
+    fn round_formation(&self, k: usize, margin: f64) -> Option<(Vec2, f64)> {
+        let own = self.bodies.get(self.robots_of.get(k)?.clone())?;
+        let inf = f64::INFINITY;
+        let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
+        for &(p, _) in own {
+            (lo.x, lo.y, hi.x, hi.y) = (lo.x.min(p.x), lo.y.min(p.y), hi.x.max(p.x), hi.y.max(p.y));
+        }
+        if !(lo.is_finite() && hi.is_finite()) {
+            return None;
+        }
+        let centre = (lo + hi) * 0.5;
+        let half_diagonal = ((hi - lo) * 0.5).norm();
+        let size = lo.x.abs().max(lo.y.abs()).max(hi.x.abs()).max(hi.y.abs());
+        // (`margin` 0 adds nothing: the sum before it is +0 or positive.)
+        let reach = (half_diagonal + 2.0 * self.max_radius + margin) * (1.0 + 1e-9) + 1e-9 * size;
+        Some((centre, reach))
     }
 }
 
