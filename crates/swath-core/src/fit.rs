@@ -224,13 +224,23 @@ pub fn fit_quadratic_trimmed(
     scratch: &mut Vec<f64>,
 ) -> Result<Quadratic, FitError> {
     let centred = fit_quadratic_iter(points.iter().copied())?;
-    let first = centred.quadratic;
-    if gate.is_nan() || gate <= 0.0 {
-        return Ok(first);
-    }
-    let residual = |p: &Vec2| libm::fabs(p.y - first.value(p.x));
     // The bound decides most clean windows without a pass; it never says "within" wrongly.
-    if centred.residuals_surely_within(gate) || points.iter().all(|p| residual(p) <= gate) {
+    if gate.is_nan() || gate <= 0.0 || centred.residuals_surely_within(gate) {
+        return Ok(centred.quadratic);
+    }
+    without_outliers(points, centred.quadratic, gate, scratch)
+}
+
+/// The trimming of [`fit_quadratic_trimmed`] after its first fit `first`, for a `gate > 0`: the
+/// gate pass, then the refit without the outliers.
+fn without_outliers(
+    points: &[Vec2],
+    first: Quadratic,
+    gate: f64,
+    scratch: &mut Vec<f64>,
+) -> Result<Quadratic, FitError> {
+    let residual = |p: &Vec2| libm::fabs(p.y - first.value(p.x));
+    if points.iter().all(|p| residual(p) <= gate) {
         return Ok(first);
     }
     scratch.clear();
@@ -275,19 +285,27 @@ fn solve3(m: &mut [[f64; 4]; 3], min_pivot: f64) -> Option<[f64; 3]> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// The last `capacity` wall points, in the current semi-local frame (oldest overwritten first).
+/// The last `capacity` wall points, in the current semi-local frame (oldest overwritten first),
+/// with the sums of their least-squares fit kept up to date as they come and go
+/// ([`PointBuffer::fit_quadratic_trimmed`]).
 #[derive(Debug, Clone)]
 pub struct PointBuffer {
     points: Vec<Vec2>,
     next: usize,
     capacity: usize,
+    moments: RunningMoments,
 }
 
 impl PointBuffer {
     /// An empty buffer that keeps at most `capacity` points (at least 1).
     pub fn new(capacity: usize) -> Self {
         let capacity = capacity.max(1);
-        PointBuffer { points: Vec::with_capacity(capacity), next: 0, capacity }
+        PointBuffer {
+            points: Vec::with_capacity(capacity),
+            next: 0,
+            capacity,
+            moments: RunningMoments::STALE,
+        }
     }
 
     /// Adds a point, dropping the oldest when full.
@@ -295,9 +313,11 @@ impl PointBuffer {
         if self.points.len() < self.capacity {
             self.points.push(p);
         } else {
-            self.points[self.next] = p;
+            let old = core::mem::replace(&mut self.points[self.next], p);
+            self.moments.remove(old);
         }
-        self.next = (self.next + 1) % self.capacity;
+        self.moments.add(p, self.capacity);
+        self.next = if self.next + 1 == self.capacity { 0 } else { self.next + 1 };
     }
 
     /// The stored points, in no particular order.
@@ -316,17 +336,269 @@ impl PointBuffer {
     }
 
     /// Moves every point into the frame of `new_origin` (a pose given in the current frame):
-    /// `p' = R(ψ)·(p − p_R1)`, DESIGN.md §4 (translate first, then rotate).
+    /// `p' = R(ψ)·(p − p_R1)`, DESIGN.md §4 (translate first, then rotate). The fit's sums are
+    /// taken afresh at the next fit.
     pub fn change_frame(&mut self, new_origin: Pose) {
         for p in &mut self.points {
             *p = new_origin.inverse_transform_point(*p);
         }
+        self.moments = RunningMoments::STALE;
     }
 
     /// Forgets every point.
     pub fn clear(&mut self) {
         self.points.clear();
         self.next = 0;
+        self.moments = RunningMoments::STALE;
+    }
+
+    /// [`fit_quadratic_trimmed`] of the stored points, its first fit (and the bound that spares
+    /// the gate pass) from the sums of the normal equations, kept up to date as points are
+    /// pushed and overwritten and taken afresh after a frame change, instead of two passes over
+    /// the points each call. It agrees with [`fit_quadratic_trimmed`] up to rounding (not bit
+    /// for bit); where the sums cannot settle the fit (non-finite or overflowing points, nearly
+    /// coincident x, a singular system) it is [`fit_quadratic_trimmed`] itself. The refit
+    /// without outliers is the same pass over the inliers.
+    pub fn fit_quadratic_trimmed(
+        &mut self,
+        gate: f64,
+        scratch: &mut Vec<f64>,
+    ) -> Result<Quadratic, FitError> {
+        let Some(first) = self.fit_by_moments() else {
+            return fit_quadratic_trimmed(&self.points, gate, scratch);
+        };
+        let n = self.points.len() as f64;
+        if gate.is_nan() || gate <= 0.0 || self.moments.residuals_surely_within(n, &first, gate) {
+            return Ok(first);
+        }
+        without_outliers(&self.points, first, gate, scratch)
+    }
+
+    /// The least-squares fit from the running sums, taken afresh first when they are stale, or
+    /// when they are not and cannot settle the fit; `None` when even fresh ones cannot.
+    fn fit_by_moments(&mut self) -> Option<Quadratic> {
+        let n = self.points.len();
+        if n < 3 {
+            return None;
+        }
+        if self.moments.stale {
+            self.moments = RunningMoments::sum(&self.points);
+            return self.moments.fit(n as f64);
+        }
+        self.moments.fit(n as f64).or_else(|| {
+            self.moments = RunningMoments::sum(&self.points);
+            self.moments.fit(n as f64)
+        })
+    }
+}
+
+/// The sums of the least-squares fit over a [`PointBuffer`]'s points, kept up to date as points
+/// are pushed and overwritten: with `t = x − x_r` about a reference `x_r`,
+/// `sums = [Σt, Σt², Σt³, Σt⁴, Σy, Σyt, Σyt², Σy²]`.
+///
+/// **The solve.** The fit shifts the sums to the present mean `x̄ = x_r + d`, `d = Σt/n`, exactly
+/// in real arithmetic for any `d`: `Σ(t − d)^k = Σ_j C(k, j)(−d)^{k−j} Σt^j`, and scales by
+/// `W + |d|`, `W` the largest `|t|` of any point added since the last pass: a bound on the
+/// largest deviation `|x − x̄|` (that deviation itself, up to rounding, on fresh sums), so it
+/// solves [`fit_quadratic`]'s centred and scaled normal equations with `|u| ≤ 1`, its pivot
+/// test the same. A scale above the largest deviation only shrinks the higher moments, so
+/// nearly degenerate windows are refused at least as readily; where it refuses,
+/// [`fit_quadratic`] decides (as it does for non-finite or overflowing sums).
+///
+/// **Conditioning and drift.** `x_r` is the points' mean when the sums were last taken from
+/// scratch (a pass over the points), which happens at the first fit after a frame change or a
+/// clear, once `capacity` points have been pushed since (so the reference is never older than
+/// one window), and whenever the kept sums are ill-conditioned (below). Each term enters a sum
+/// once and leaves it once, computed with the same bits both times, so after `m` additions and
+/// subtractions since the last pass a sum of at most `n` terms of magnitude at most `A` is within
+/// `γ_m·n·A` of the exact sum of its present terms (`γ_m = mε/(1 − mε)`, ε = 2⁻⁵³), with
+/// `m ≤ n + 2·capacity ≤ 3·capacity`: the drift is bounded by the window, not by the run. The
+/// shifted k-th moment is then off by at most about `(m + 8)ε·n·(W + |d|)^k ≤ (m + 8)ε·n·(2W)^k`,
+/// against its own size `n·s^k` (`s` the RMS deviation). Kept sums are used only while `W ≤ 8s`
+/// (else they are taken afresh, about the mean, and used whatever their `W/s`: they are then the
+/// two-pass computation), so the scaled moments are off by at most `(m + 8)ε·16⁴` relative:
+/// below 2·10⁻⁸ for W1's 300 points, and in practice far less (roundings do not all add up);
+/// the proptest `moment_fit_is_the_two_pass_fit_up_to_rounding` measures it.
+#[derive(Debug, Clone, Copy)]
+struct RunningMoments {
+    /// `x_r`, length unit.
+    reference: f64,
+    sums: [f64; 8],
+    /// The largest `|t|` and `|y|` of the points added since the last pass, those overwritten
+    /// since included, length unit.
+    reach_t: f64,
+    reach_y: f64,
+    /// Additions and subtractions of a point's terms into `sums` since the last pass, its own
+    /// included.
+    updates: u64,
+    /// Points pushed since the last pass.
+    pushes: usize,
+    /// The sums are not kept (a frame change, a clear or `capacity` pushes since the last pass):
+    /// the next fit takes them afresh.
+    stale: bool,
+}
+
+impl RunningMoments {
+    /// Sums to be taken afresh.
+    const STALE: RunningMoments = RunningMoments {
+        reference: 0.0,
+        sums: [0.0; 8],
+        reach_t: 0.0,
+        reach_y: 0.0,
+        updates: 0,
+        pushes: 0,
+        stale: true,
+    };
+
+    /// The sums over `points` about their mean (a non-finite point makes them non-finite).
+    fn sum(points: &[Vec2]) -> RunningMoments {
+        let reference = points.iter().map(|p| p.x).sum::<f64>() / points.len() as f64;
+        let mut moments = RunningMoments { reference, stale: false, ..RunningMoments::STALE };
+        for &p in points {
+            moments.include(p);
+        }
+        moments
+    }
+
+    /// The terms of `p`: `[t, t², t³, t⁴, y, yt, yt², y²]`, the same bits each time for a point.
+    fn terms(&self, p: Vec2) -> [f64; 8] {
+        let t = p.x - self.reference;
+        let t2 = t * t;
+        let t3 = t2 * t;
+        [t, t2, t3, t3 * t, p.y, p.y * t, p.y * t2, p.y * p.y]
+    }
+
+    /// Adds `p`'s terms (a point's `t` and `y` as its terms' `t` and `y`: a NaN is not kept in
+    /// the reaches, but it makes the sums NaN, which then cannot be used).
+    fn include(&mut self, p: Vec2) {
+        let terms = self.terms(p);
+        for (sum, term) in self.sums.iter_mut().zip(terms) {
+            *sum += term;
+        }
+        let (t, y) = (libm::fabs(terms[0]), libm::fabs(p.y));
+        self.reach_t = if t > self.reach_t { t } else { self.reach_t };
+        self.reach_y = if y > self.reach_y { y } else { self.reach_y };
+        self.updates += 1;
+    }
+
+    /// A point pushed into a buffer of `capacity`.
+    fn add(&mut self, p: Vec2, capacity: usize) {
+        if self.stale {
+            return;
+        }
+        self.include(p);
+        self.pushes += 1;
+        if self.pushes >= capacity {
+            self.stale = true;
+        }
+    }
+
+    /// A point overwritten (added since the last pass, or summed by it).
+    fn remove(&mut self, p: Vec2) {
+        if self.stale {
+            return;
+        }
+        let terms = self.terms(p);
+        for (sum, term) in self.sums.iter_mut().zip(terms) {
+            *sum -= term;
+        }
+        self.updates += 1;
+    }
+
+    /// The least-squares fit over the `n` points the sums are of (see the type's doc); `None`
+    /// when the sums are not finite, their spread is nil, the system is singular, or (sums kept
+    /// since their pass) the spread is too small against `W` for them to be well conditioned.
+    fn fit(&self, n: f64) -> Option<Quadratic> {
+        const CONDITIONING: f64 = 8.0;
+        let [s1, s2, s3, s4, r0, r1, r2, _] = self.sums;
+        let d = s1 / n;
+        // Σ(t − d)^k and Σy(t − d)^k, k = 1..4, by Horner in d.
+        let c1 = s1 - d * n;
+        let c2 = s2 + d * (-2.0 * s1 + d * n);
+        let c3 = s3 + d * (-3.0 * s2 + d * (3.0 * s1 - d * n));
+        let c4 = s4 + d * (-4.0 * s3 + d * (6.0 * s2 + d * (-4.0 * s1 + d * n)));
+        let y1 = r1 - d * r0;
+        let y2 = r2 + d * (-2.0 * r1 + d * r0);
+        // False for a NaN too. Fresh sums are about the mean (`d` is a rounding), and are taken
+        // whatever their `W/s`.
+        let conditioned =
+            self.pushes == 0 || self.reach_t * self.reach_t * n <= CONDITIONING * CONDITIONING * c2;
+        if !(c2 > 0.0 && conditioned) {
+            return None;
+        }
+        let scale = self.reach_t + libm::fabs(d);
+        let (s, s2, s3) = (scale, scale * scale, scale * scale * scale);
+        let (u1, u2, u3, u4) = (c1 / s, c2 / s2, c3 / s3, c4 / (s2 * s2));
+        let mut m = [[n, u1, u2, r0], [u1, u2, u3, y1 / s], [u2, u3, u4, y2 / s2]];
+        let [c0, b0, a0] = solve3(&mut m, 1e-9 * n)?;
+        let mean = self.reference + d;
+        Some(Quadratic {
+            a: a0 / s2,
+            b: b0 / s - 2.0 * a0 * mean / s2,
+            c: c0 - b0 * mean / s + a0 * mean * mean / s2,
+        })
+    }
+
+    /// True only when every residual `|y − f(x)|` of the `n` points the sums are of, as
+    /// [`fit_quadratic_trimmed`]'s gate pass computes it for `f`, is `≤ gate` (any `f`: the
+    /// fit of the sums or not). From the sums alone; false when it cannot tell.
+    ///
+    /// With `t_i` the computed `x_i − x_r` of point i (its terms' `t`), `Q(t) = q₂t² + q₁t + q₀`
+    /// any real coefficients and `e_i = y_i − Q(t_i)`, exactly in real arithmetic
+    ///
+    /// `S = Σ e_i² = Σy² − 2(q₀Σy + q₁Σyt + q₂Σyt²) + Σ_jk q_j q_k Σt^{j+k}`  (`Σt⁰ = n`),
+    ///
+    /// so `|e_i| ≤ √S` for every point. Here `q` is `f` moved to `t`, computed as
+    /// `q₂ = a`, `q₁ = b + 2a·x_r`, `q₀ = c + b·x_r + a·x_r·x_r`. The bounds (ε = 2⁻⁵³,
+    /// `W`, `Y` the largest `|t|`, `|y|` of every point added since the last pass, `m` the
+    /// additions and subtractions since then; see [`RunningMoments`]):
+    ///
+    /// - the sums: a term is off by at most 3 roundings (`γ₃` of its size), and the running sum
+    ///   of the present terms by `γ_m·n·A` (`A` the largest term: `W^k`, `Y·W^k`, `Y²`); weighted
+    ///   by `|q|` as in `S` that is at most `γ_{m+4}·n·G²` with `G = Y + |q₀| + |q₁|W + |q₂|W²`,
+    ///   and evaluating `S` (at most 10 roundings on a path, on terms whose magnitudes add up
+    ///   to at most `n·G²` too) adds `γ₁₆·n·G²`: `S` is off by at most `2(m + 20)ε·n·G²`
+    ///   (for `mε < 2⁻¹³`, asked below);
+    /// - `t` against x: with `τ_i = x_i − x_r` exactly, `|t_i − τ_i| ≤ ε|τ_i|`, so
+    ///   `|Q(t_i) − Q(τ_i)| ≤ ε|τ_i|(|q₁| + 2|q₂|W')`, `W' = W(1 + 2ε)`; `Q(τ)` is `f(x)` up to the
+    ///   roundings of `q₀` (3) and `q₁` (2), and Horner's value of `f(x_i)` is off by `γ₄`.
+    ///   With `X = |x_r| + W'` (so `|x_i| ≤ X`) and `F = |a|X² + |b|X + |c|`, these are at
+    ///   most `(4 + 3 + 4 + 4)(1 + 2⁻⁴⁰)ε·F` in all (`|τ_i||q₁| ≤ 2F(1 + γ₂)`,
+    ///   `|τ_i|·|q₂|W' ≤ F`), taken as `D = 64ε·F` (which also covers the roundings of `F`);
+    ///   the subtraction from y rounds once more, relative to the residual.
+    ///
+    /// Underflow adds at most 2⁻¹⁰⁷⁵ per product, carried by at most two `q`s, four `X`s and
+    /// two `y`s, which the `f64::MIN_POSITIVE` terms cover. So with `R = gate·(1 − 2⁻⁴⁰) − D > 0`
+    /// and `S + err ≤ R²·(1 − 2⁻⁴⁰)`, each computed residual is at most
+    /// `(√S_exact + D)(1 + ε) ≤ gate` (the margins 2⁻⁴⁰ cover the test's own roundings, and
+    /// `F ≤ MAX/2` keeps Horner's steps finite). Any NaN or infinity on the way makes a
+    /// comparison false, and the caller checks the points one by one.
+    fn residuals_surely_within(&self, n: f64, f: &Quadratic, gate: f64) -> bool {
+        const EPS: f64 = f64::EPSILON / 2.0;
+        const MARGIN: f64 = 1.0 - 1.0 / (1u64 << 40) as f64;
+        let (x_r, w, y) = (self.reference, self.reach_t, self.reach_y);
+        let m = self.updates as f64;
+        let [s1, s2, s3, s4, r0, r1, r2, sum_y2] = self.sums;
+        let (q2, q1, q0) = (f.a, f.b + 2.0 * f.a * x_r, f.c + f.b * x_r + f.a * x_r * x_r);
+        let quadratic_form =
+            q0 * q0 * n + q1 * q1 * s2 + q2 * q2 * s4 + 2.0 * (q0 * q1 * s1 + q0 * q2 * s2 + q1 * q2 * s3);
+        let sum_sq = sum_y2 - 2.0 * (q0 * r0 + q1 * r1 + q2 * r2) + quadratic_form;
+        let x_reach = libm::fabs(x_r) + w * (1.0 + 4.0 * EPS);
+        let coef_abs = libm::fabs(f.a) + libm::fabs(f.b) + libm::fabs(f.c);
+        let q_abs = libm::fabs(q0) + libm::fabs(q1) + libm::fabs(q2);
+        let (one_x, one_c) = (1.0 + x_reach, 1.0 + y + q_abs + coef_abs);
+        let tiny = f64::MIN_POSITIVE * (one_x * one_x) * (one_x * one_x) * (one_c * one_c);
+        let g = y + libm::fabs(q0) + libm::fabs(q1) * w + libm::fabs(q2) * w * w;
+        let sum_err = 2.0 * (m + 20.0) * n * (EPS * g * g + tiny);
+        let value_reach = (libm::fabs(f.a) * x_reach + libm::fabs(f.b)) * x_reach + libm::fabs(f.c);
+        let shift = 64.0 * (EPS * value_reach + tiny);
+        let room = gate * MARGIN - shift;
+        m * EPS < 1.0 / 8192.0
+            && value_reach <= f64::MAX / 2.0
+            && sum_sq.is_finite()
+            && sum_err.is_finite()
+            && room > 0.0
+            && sum_sq + sum_err <= room * room * MARGIN
     }
 }
 
@@ -635,5 +907,229 @@ mod tests {
                 prop_assert!(g.abs() < 1e-7 * scale, "k={} g={}", k, g);
             }
         }
+    }
+
+    /// A wall stream fed to a buffer: `q`'s points, `x` advancing by `step` a point from `x0`
+    /// with a jitter of `width`, `noise` on y, every `outlier_every`th y thrown `10·(1 + |q|)`
+    /// off, and the frame moved at the pushes in `switches` (by a small turn and shift, as the
+    /// leader's switches do). `check` sees the buffer after every push.
+    #[derive(Debug)]
+    struct Stream {
+        q: Quadratic,
+        x0: f64,
+        step: f64,
+        width: f64,
+        noise: f64,
+        outlier_every: usize,
+        switches: Vec<(usize, Pose)>,
+    }
+
+    impl Stream {
+        fn feed(&self, capacity: usize, jitter: &[(f64, f64)], mut check: impl FnMut(&PointBuffer, usize)) {
+            let mut buffer = PointBuffer::new(capacity);
+            let mut frame = Pose::new(0.0, 0.0, 0.0);
+            for (k, &(t, e)) in jitter.iter().enumerate() {
+                if let Some(&(_, by)) = self.switches.iter().find(|(at, _)| *at == k) {
+                    buffer.change_frame(by);
+                    let origin = frame.transform_point(by.position());
+                    frame = Pose::new(origin.x, origin.y, frame.phi + by.phi);
+                }
+                let x = self.x0 + self.step * k as f64 + self.width * t;
+                let off = if self.outlier_every > 0 && k % self.outlier_every == 0 {
+                    10.0 * (1.0 + libm::fabs(self.q.value(x))) * e.signum()
+                } else {
+                    self.noise * e
+                };
+                buffer.push(frame.inverse_transform_point(Vec2::new(x, self.q.value(x) + off)));
+                check(&buffer, k);
+            }
+        }
+    }
+
+    fn stream() -> impl Strategy<Value = (Stream, usize, Vec<(f64, f64)>)> {
+        (
+            (-0.5f64..0.5, -3.0f64..3.0, -10.0f64..10.0),
+            proptest::sample::select(alloc::vec![0.0, 3.0, -40.0, 1e3, 1e5]),
+            proptest::sample::select(alloc::vec![0.0, 1e-3, 0.004, 0.05]),
+            proptest::sample::select(alloc::vec![1e-2, 0.1, 1.0, 5.0]),
+            proptest::sample::select(alloc::vec![0.0, 1e-9, 1e-3, 0.1]),
+            proptest::sample::select(alloc::vec![0usize, 7, 70]),
+            proptest::collection::vec((0usize..1200, -0.5f64..0.5, -0.5f64..0.5, -0.3f64..0.3), 0..6),
+            3usize..320,
+            proptest::collection::vec((0.0f64..1.0, -1.0f64..1.0), 3..1200),
+        )
+            .prop_map(|(coef, x0, step, width, noise, outlier_every, switches, capacity, jitter)| {
+                let switches =
+                    switches.into_iter().map(|(k, dx, dy, dphi)| (k, Pose::new(dx, dy, dphi))).collect();
+                let q = Quadratic { a: coef.0, b: coef.1, c: coef.2 };
+                (Stream { q, x0, step, width, noise, outlier_every, switches }, capacity, jitter)
+            })
+    }
+
+    /// The normal equations' residual of `f` over `points`, relative: the largest over k of
+    /// `|Σ(f(x) − y)u^k| / Σ(|y| + F(x))|u|^k` with `u = (x − x̄)/max|x − x̄|` and
+    /// `F(x) = |a|x² + |b||x| + |c|` (what rounding `f(x)` alone leaves): the backward error of
+    /// a fit, whatever the conditioning of the points.
+    fn normal_residual(points: &[Vec2], f: &Quadratic) -> f64 {
+        let mean = points.iter().map(|p| p.x).sum::<f64>() / points.len() as f64;
+        let scale = points.iter().fold(0.0f64, |m, p| m.max(libm::fabs(p.x - mean)));
+        let size =
+            |x: f64| (libm::fabs(f.a) * libm::fabs(x) + libm::fabs(f.b)) * libm::fabs(x) + libm::fabs(f.c);
+        (0..3)
+            .map(|k| {
+                let (mut g, mut total) = (0.0, 0.0);
+                for p in points {
+                    let uk = libm::pow((p.x - mean) / scale, f64::from(k));
+                    g += (f.value(p.x) - p.y) * uk;
+                    total += (libm::fabs(p.y) + size(p.x)) * libm::fabs(uk);
+                }
+                libm::fabs(g) / total
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// How far apart two fits are over `points`, relative to the data's scale (`1 + max|y|`),
+    /// beyond what rounding their coefficients in x already allows: `16ε(|a|x² + |b||x| + |c|)`
+    /// of each (a window of width 10⁻² at x = 10⁵ has `c` of the order of `a·10¹⁰`, and the
+    /// two-pass fit rounds it too).
+    fn fit_gap(points: &[Vec2], f: &Quadratic, g: &Quadratic) -> f64 {
+        let scale = 1.0 + points.iter().fold(0.0f64, |m, p| m.max(libm::fabs(p.y)));
+        let size = |q: &Quadratic, x: f64| {
+            (libm::fabs(q.a) * libm::fabs(x) + libm::fabs(q.b)) * libm::fabs(x) + libm::fabs(q.c)
+        };
+        let gap = |p: &Vec2| {
+            libm::fabs(f.value(p.x) - g.value(p.x)) - 8.0 * f64::EPSILON * (size(f, p.x) + size(g, p.x))
+        };
+        points.iter().fold(0.0f64, |m, p| m.max(gap(p))) / scale
+    }
+
+    proptest! {
+        /// The fit from the running sums is the two-pass fit of the same points up to rounding,
+        /// after many pushes, overwrites and frame changes, for windows far from the origin too,
+        /// and refused only where the two-pass fit is. Backward: its normal equations hold to
+        /// 10⁻¹³ relative ([`normal_residual`]; seen up to 3.4·10⁻¹⁵ over 20 000 cases, the
+        /// two-pass fit's own order). Forward: within 10⁻⁸ of the data's scale of the two-pass
+        /// fit over the window ([`fit_gap`]; seen up to 1.1·10⁻¹⁰ over 20 000 cases, where a y
+        /// outlier turned by a frame change lies far out in x, a window ill-conditioned for
+        /// both: in the one such case checked in exact arithmetic the sums' fit was the nearer,
+        /// 5.7·10⁻⁹ off against 8.1·10⁻⁹).
+        #[test]
+        fn moment_fit_is_the_two_pass_fit_up_to_rounding((stream, capacity, jitter) in stream()) {
+            let (mut backward, mut gap) = (0.0f64, 0.0f64);
+            stream.feed(capacity, &jitter, |buffer, k| {
+                if k % 5 != 0 {
+                    return;
+                }
+                let points = buffer.points();
+                let by_moments = buffer.clone().fit_by_moments();
+                match (by_moments, fit_quadratic(points)) {
+                    (Some(f), Ok(g)) => {
+                        backward = backward.max(normal_residual(points, &f));
+                        gap = gap.max(fit_gap(points, &f, &g));
+                    }
+                    // The two-pass fit decides where the sums cannot.
+                    (None, _) => {}
+                    (Some(_), Err(_)) => gap = f64::INFINITY,
+                }
+            });
+            prop_assert!(backward <= 1e-13, "backward error {:e}", backward);
+            prop_assert!(gap <= 1e-8, "gap {:e}", gap);
+        }
+
+        /// The bound of the running sums never claims a window whose gate pass would find a
+        /// residual above the gate, after many pushes and overwrites, with frame changes, clean,
+        /// noisy and with outliers, far from the origin or not; and the buffer's trimmed fit is
+        /// the gate pass's answer.
+        #[test]
+        fn moment_residual_bound_is_never_wrong(
+            (stream, capacity, jitter) in stream(),
+            gate_factor in proptest::sample::select(alloc::vec![0.5, 0.999, 1.0, 1.001, 1.5, 10.0, 1e6]),
+        ) {
+            let mut failure = None;
+            stream.feed(capacity, &jitter, |buffer, k| {
+                if k % 5 != 0 || failure.is_some() {
+                    return;
+                }
+                let mut buffer = buffer.clone();
+                let points = buffer.points().to_vec();
+                let Some(first) = buffer.fit_by_moments() else { return };
+                let worst = max_residual(&points, &first);
+                let gate = worst * gate_factor;
+                let within = worst <= gate;
+                if buffer.moments.residuals_surely_within(points.len() as f64, &first, gate) && !within {
+                    failure = Some(alloc::format!("claimed {worst} within {gate} at push {k}"));
+                }
+                if gate > 0.0 {
+                    let slow = if within { Ok(first) } else { without_outliers(&points, first, gate, &mut Vec::new()) };
+                    let fast = buffer.clone().fit_quadratic_trimmed(gate, &mut Vec::new());
+                    if bits(fast) != bits(slow) {
+                        failure = Some(alloc::format!("trimmed fit {fast:?} against {slow:?} at push {k}"));
+                    }
+                }
+            });
+            prop_assert!(failure.is_none(), "{}", failure.unwrap_or_default());
+        }
+    }
+
+    /// W1's window: an arc of the paper's ellipse swept by three sensors into a buffer of 300,
+    /// the frame moved now and then; the running sums' bound decides every refit at W1's gate
+    /// (0.5), as the two-pass fit's does, without a gate pass.
+    #[test]
+    fn moment_residual_bound_decides_w1_windows() {
+        let mut buffer = PointBuffer::new(300);
+        let mut frame = Pose::new(0.0, 0.0, 0.0);
+        let mut decided = 0;
+        for k in 0..3000 {
+            if k % 600 == 599 {
+                let by = Pose::new(2.4, 0.1, 0.05);
+                buffer.change_frame(by);
+                let origin = frame.transform_point(by.position());
+                frame = Pose::new(origin.x, origin.y, frame.phi + by.phi);
+            }
+            let t = 0.002 * k as f64 + 0.001 * (k % 3) as f64 - 1.3;
+            let wall = Vec2::new(20.0 * libm::sin(t / 5.0), 5.0 + 10.0 * (1.0 - libm::cos(t / 5.0)));
+            buffer.push(frame.inverse_transform_point(wall));
+            if k >= 150 && k % 15 == 0 {
+                let first = buffer.fit_by_moments().unwrap();
+                let misfit = max_residual(buffer.points(), &first);
+                assert!(misfit < 1e-2, "push {k}: misfit {misfit}");
+                assert!(buffer.moments.residuals_surely_within(buffer.len() as f64, &first, 0.5), "push {k}");
+                decided += 1;
+            }
+        }
+        assert_eq!(decided, 190);
+    }
+
+    /// A non-finite point: the buffer's fit is the slice fit's refusal while the point is kept,
+    /// and a fit again once it is overwritten; the sums are taken afresh after the frame moves.
+    #[test]
+    fn moment_fit_falls_back_and_recovers() {
+        let q = Quadratic { a: 0.05, b: 0.2, c: -5.0 };
+        let mut buffer = PointBuffer::new(50);
+        for k in 0..200 {
+            let x = 0.02 * k as f64;
+            let y = if k == 120 { f64::NAN } else { q.value(x) };
+            buffer.push(Vec2::new(x, y));
+            let fit = buffer.fit_quadratic_trimmed(0.5, &mut Vec::new());
+            if (120..170).contains(&k) {
+                assert_eq!(fit, Err(FitError::NonFinite), "push {k}");
+            } else if k >= 2 {
+                let fit = fit.unwrap();
+                assert!(fit_gap(buffer.points(), &fit, &q) < 1e-12, "push {k}: {fit:?}");
+            }
+        }
+        buffer.change_frame(Pose::new(3.0, -5.0, 0.1));
+        assert!(buffer.moments.stale);
+        let fit = buffer.fit_quadratic_trimmed(0.5, &mut Vec::new()).unwrap();
+        assert!(!buffer.moments.stale && buffer.moments.pushes == 0);
+        assert_eq!(bits(Ok(fit)), bits(buffer.clone().fit_by_moments().ok_or(FitError::NonFinite)));
+        let reference = fit_quadratic(buffer.points()).unwrap();
+        assert!(fit_gap(buffer.points(), &fit, &reference) < 1e-12);
+        // Two distinct x: refused, as the two-pass fit does.
+        let mut few = PointBuffer::new(10);
+        for x in [1.0, 1.0, 2.0, 2.0, 2.0] {
+            few.push(Vec2::new(x, x));
+        }
+        assert_eq!(few.fit_quadratic_trimmed(0.5, &mut Vec::new()), Err(FitError::TooFewDistinctX));
     }
 }

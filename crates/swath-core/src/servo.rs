@@ -5,7 +5,7 @@
 //!    own pose at the last switch; its pose inside the frame comes from odometry) and keeps the
 //!    last `m` of them ([`PointBuffer`]);
 //! 2. every `refit_every` periods fits `f(x) = a x² + b x + c` to them, outliers trimmed
-//!    ([`fit_quadratic_trimmed`]), and
+//!    ([`PointBuffer::fit_quadratic_trimmed`], from sums kept as points come and go), and
 //!    re-projects its virtual vehicle onto the new offset path ([`OffsetPath`]);
 //! 3. at the switch times `t_{k+1} = t_k + clamp(τ₁ − τ₂|a|, Δt_min, Δt_max)` moves the frame to its
 //!    present pose, carrying points and virtual vehicle along (`p' = R(ψ)(p − p_R1)`);
@@ -27,7 +27,7 @@ use alloc::vec::Vec;
 
 use core::f64::consts::{FRAC_PI_2, TAU};
 
-use crate::fit::{PointBuffer, Quadratic, fit_quadratic_trimmed};
+use crate::fit::{PointBuffer, Quadratic};
 use crate::follower::{Command, Side};
 use crate::math::{Pose, Rotation, Vec2, wrap_angle};
 use crate::path::OffsetPath;
@@ -395,8 +395,7 @@ impl WallServo {
         if self.fit.is_none() && self.points.len() < self.params.fit_points.div_ceil(2) {
             return false;
         }
-        let Ok(fit) = fit_quadratic_trimmed(self.points.points(), self.params.fit_gate, &mut self.residuals)
-        else {
+        let Ok(fit) = self.points.fit_quadratic_trimmed(self.params.fit_gate, &mut self.residuals) else {
             return false;
         };
         let path =
