@@ -190,7 +190,7 @@ fn laps_by_width_arithmetic(n: u32, d_w: f64, l: f64, overlap: f64, width: f64) 
 /// field-polygon with two to five robots (`mission.fold_test = "width"`: its corners have radius
 /// 0). Its wing is 30 across: two robots' inner tracks at 6 then 14 leave a core 18 then 2
 /// across, against the 16 a next lap needs: two laps; three to five robots leave 10, 2 and −6
-/// after lap 1: one lap. Measured (docs/coverage.md): 93.9 / 17.0 %, 93.4 / 24.0 %,
+/// after lap 1: one lap. Measured (docs/coverage.md): 94.8 / 19.4 %, 93.1 / 24.0 %,
 /// 98.3 / 34.2 %, 99.0 / 53.6 % (four and five robots touch the boundary in the corners).
 #[test]
 fn field_polygon_with_two_to_five_robots() {
@@ -266,7 +266,7 @@ fn issue_8_passes_alternate_after_a_far_u_turn() {
 /// field-polygon (L-shaped, 3075): the lap turns on the spot in the concave corners and
 /// backtracks round the convex one (lap 1: 75 % covered, 20 % overlap), and one pass along the
 /// core's long bottom part is all the depth check allows; the core's upper-left block stays
-/// missed (measured: 93.4 % covered, 24.0 % overlap; docs/coverage.md says why).
+/// missed (measured: 93.1 % covered, 24.0 % overlap; docs/coverage.md says why).
 #[test]
 fn field_polygon_numbers() {
     let (scenario, _) = load("field-polygon", &[], None).expect("built-in");
