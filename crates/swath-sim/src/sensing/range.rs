@@ -594,13 +594,23 @@ pub struct RangeFinder {
     params: RangeParams,
     /// Component of the mount position along the mount direction, length.
     along: f64,
+    /// Whether [`RangeFinder::reading`] of a finite distance is the distance clamped to the
+    /// range (or nothing below `min_range`), drawing nothing: a linear response without
+    /// dropout, outliers, noise or quantisation ([`RangeFinder::reading_of`]).
+    exact: bool,
 }
 
 impl RangeFinder {
     /// A sensor at `mount` with `params` (validated by the scenario loader).
     pub fn new(mount: Mount, params: RangeParams) -> RangeFinder {
         let along = mount.position.dot(Vec2::from_angle(mount.angle));
-        RangeFinder { mount, params, along }
+        let exact = params.response == Response::Linear
+            && params.dropout <= 0.0
+            && params.outlier <= 0.0
+            && params.noise_abs == 0.0
+            && params.noise_rel == 0.0
+            && !(params.resolution > 0.0);
+        RangeFinder { mount, params, along, exact }
     }
 
     /// Where it is on the body.
@@ -658,9 +668,24 @@ impl RangeFinder {
         rng: &mut Rng,
     ) -> Option<WallReturn> {
         let t = self.true_distance_near(world, prepared, pose)?;
-        let reading = self.reading(t, rng)?;
+        let reading = self.reading_of(t, rng)?;
         let range = if self.along == 0.0 { reading } else { reading + self.along };
         Some(WallReturn { mount_angle: self.mount.angle, range })
+    }
+
+    /// [`RangeFinder::reading`], bit for bit, without its call where it is [`RangeFinder::exact`].
+    ///
+    /// Why. There `t` is finite, so `reading` passes the blind-zone test as `t ≥ min_range`
+    /// does, `chance` of a probability ≤ 0 is false without a draw (twice), `σ = 0 + 0·t` is
+    /// `+0` (`0·t` is ±0, and `0 + ±0` is `+0`), so `noisy` is `t` without a draw, and
+    /// `quantise` with a step that is not `> 0` returns it: `t` clamped to the range is left.
+    #[inline(always)]
+    fn reading_of(&self, t: f64, rng: &mut Rng) -> Option<f64> {
+        let p = &self.params;
+        if self.exact && t.is_finite() {
+            return (t >= p.min_range).then(|| t.clamp(p.min_range, p.max_range));
+        }
+        self.reading(t, rng)
     }
 
     /// Steps 2–5 of the model: the measured distance from the sensor, given the true one.
@@ -727,10 +752,10 @@ pub struct RangeRing {
     sensors: Vec<RangeFinder>,
     rngs: Vec<Rng>,
     readings: Vec<Option<WallReturn>>,
-    /// Indices of `sensors` sorted by wrapped mount angle (for neighbours on the ring).
-    order: Vec<usize>,
-    /// Position of each sensor in `order`.
-    rank: Vec<usize>,
+    /// Each sensor's two neighbours on the ring by wrapped mount angle (the one before, the
+    /// one after; itself for a ring of one), for [`RangeRing::estimate_relative`]: fixed, so
+    /// found once.
+    neighbours: Vec<[usize; 2]>,
     /// `(cos, sin)` of each mount angle (libm's), for the weighted bearing of
     /// [`RangeRing::estimate_relative`]: fixed, so computed once.
     axes: Vec<(f64, f64)>,
@@ -765,9 +790,10 @@ impl RangeRing {
             .collect();
         let mut order: Vec<usize> = (0..sensors.len()).collect();
         order.sort_by(|&a, &b| wrap_angle(spec.mounts[a].angle).total_cmp(&wrap_angle(spec.mounts[b].angle)));
-        let mut rank = vec![0; sensors.len()];
+        let n = sensors.len();
+        let mut neighbours = vec![[0, 0]; n];
         for (position, &k) in order.iter().enumerate() {
-            rank[k] = position;
+            neighbours[k] = [order[(position + n - 1) % n], order[(position + 1) % n]];
         }
         let axes = spec.mounts.iter().map(|m| (libm::cos(m.angle), libm::sin(m.angle))).collect();
         let centred = spec.mounts.iter().all(|m| m.position == Vec2::ZERO);
@@ -778,8 +804,7 @@ impl RangeRing {
             readings: vec![None; sensors.len()],
             sensors,
             rngs,
-            order,
-            rank,
+            neighbours,
             axes,
             centred,
             near: NearScratch::default(),
@@ -867,20 +892,20 @@ impl RangeRing {
         expected_bearing: f64,
         target_radius: f64,
     ) -> Option<RelativeMeasurement> {
-        let (best, shortest) = self
-            .readings
-            .iter()
-            .enumerate()
-            .filter_map(|(k, r)| r.map(|r| (k, r)))
-            .filter(|(_, r)| wrap_angle(r.mount_angle - expected_bearing).abs() <= FRAC_PI_2)
-            .min_by(|a, b| a.1.range.total_cmp(&b.1.range))?;
-        let n = self.sensors.len();
-        let mut neighbours = [best; 3];
-        if n >= 2 {
-            let rank = self.rank[best];
-            neighbours[1] = self.order[(rank + n - 1) % n];
-            neighbours[2] = self.order[(rank + 1) % n];
+        // The first of the shortest returns in the half (`Iterator::min_by` of `total_cmp`,
+        // as a loop: a later return replaces the one found only when strictly shorter).
+        let mut found: Option<(usize, WallReturn)> = None;
+        for (k, r) in self.readings.iter().enumerate() {
+            if let Some(r) = *r
+                && wrap_angle(r.mount_angle - expected_bearing).abs() <= FRAC_PI_2
+                && found.is_none_or(|(_, f)| r.range.total_cmp(&f.range).is_lt())
+            {
+                found = Some((k, r));
+            }
         }
+        let (best, shortest) = found?;
+        let [before, after] = self.neighbours[best];
+        let neighbours = [best, before, after];
         let (mut sx, mut sy) = (0.0, 0.0);
         for (i, &k) in neighbours.iter().enumerate() {
             // The same sensor twice (rings of one or two mounts) counts once.
@@ -1125,6 +1150,114 @@ mod tests {
                 prop_assert!(disc.surely_missed_along(dir));
                 prop_assert_eq!(disc.cast(dir), None);
                 prop_assert_eq!(ray_disc(origin, dir, centre, radius), None);
+            }
+        }
+    }
+
+    /// [`RangeRing::estimate_relative`] as it was written before its loop: the readings
+    /// filtered to the half ring, the first shortest by `min_by`, the neighbours by rank.
+    fn estimate_relative_by_filter(
+        ring: &RangeRing,
+        expected_bearing: f64,
+        target_radius: f64,
+    ) -> Option<RelativeMeasurement> {
+        let (best, shortest) = ring
+            .readings
+            .iter()
+            .enumerate()
+            .filter_map(|(k, r)| r.map(|r| (k, r)))
+            .filter(|(_, r)| wrap_angle(r.mount_angle - expected_bearing).abs() <= FRAC_PI_2)
+            .min_by(|a, b| a.1.range.total_cmp(&b.1.range))?;
+        let n = ring.sensors.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| {
+            wrap_angle(ring.sensors[a].mount.angle).total_cmp(&wrap_angle(ring.sensors[b].mount.angle))
+        });
+        let rank = order.iter().position(|&k| k == best).unwrap();
+        let mut neighbours = [best; 3];
+        if n >= 2 {
+            neighbours[1] = order[(rank + n - 1) % n];
+            neighbours[2] = order[(rank + 1) % n];
+        }
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for (i, &k) in neighbours.iter().enumerate() {
+            if neighbours[..i].contains(&k) {
+                continue;
+            }
+            if let Some(r) = ring.readings[k] {
+                let (cos, sin) = ring.axes[k];
+                let w = 1.0 / r.range.max(1e-12).powi(2);
+                sx += w * cos;
+                sy += w * sin;
+            }
+        }
+        Some(RelativeMeasurement {
+            range: shortest.range + target_radius,
+            bearing: wrap_angle(libm::atan2(sy, sx)),
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2048))]
+
+        /// The half ring's loop and the neighbours found at construction give what the
+        /// filter, `min_by` and the ranks gave, bit for bit: rings of 1 to 9 mounts (some
+        /// repeated, some a turn apart), readings missing, tied (±0 among them) or not.
+        #[test]
+        fn estimate_relative_is_the_filtered_minimum(
+            mounts in proptest::collection::vec(
+                prop_oneof![-7.0..7.0f64, Just(0.0), Just(FRAC_PI_2), Just(-FRAC_PI_2), Just(PI), Just(TAU)],
+                1..10,
+            ),
+            ranges in proptest::collection::vec(
+                proptest::option::of(prop_oneof![0.0..5.0f64, Just(0.0), Just(-0.0), Just(1.5), Just(1e-13)]),
+                10,
+            ),
+            expected in prop_oneof![-7.0..7.0f64, Just(FRAC_PI_2), Just(-FRAC_PI_2)],
+            target_radius in 0.0..1.0f64,
+        ) {
+            let spec = RangeSpec {
+                mounts: mounts.iter().copied().map(Mount::at_centre).collect(),
+                params: RangeParams::ideal(5.0),
+            };
+            let mut ring = RangeRing::new(&spec, 0, 1);
+            for (k, reading) in ring.readings.iter_mut().enumerate() {
+                *reading = ranges[k].map(|range| WallReturn { mount_angle: mounts[k], range });
+            }
+            let (fast, slow) =
+                (ring.estimate_relative(expected, target_radius), estimate_relative_by_filter(&ring, expected, target_radius));
+            let bits = |m: Option<RelativeMeasurement>| m.map(|m| (m.range.to_bits(), m.bearing.to_bits()));
+            prop_assert_eq!(bits(fast), bits(slow));
+        }
+    }
+
+    /// `reading_of` is `reading` bit for bit, the generator left as `reading` leaves it: for
+    /// exact sensors (a blind zone or not) on distances in and out of range, ±0, the range's
+    /// ends and non-finite ones, and for sensors with each parameter that is not exact.
+    #[test]
+    fn reading_of_is_reading() {
+        let ideal = RangeParams::ideal(4.0);
+        let variants = [
+            ideal,
+            RangeParams { min_range: 0.5, ..ideal },
+            RangeParams { resolution: -0.0, ..ideal },
+            RangeParams { resolution: 0.01, ..ideal },
+            RangeParams { noise_abs: 0.1, ..ideal },
+            RangeParams { noise_rel: 0.1, ..ideal },
+            RangeParams { dropout: 0.5, ..ideal },
+            RangeParams { outlier: 0.5, ..ideal },
+            RangeParams { min_range: 0.5, response: Response::KheperaIr, ..ideal },
+        ];
+        let distances =
+            [0.0, -0.0, 0.25, 0.5, 0.5 - 1e-16, 1.0, 4.0, 4.0 + 1e-15, 7.0, f64::INFINITY, f64::NAN, -1.0];
+        for (v, params) in variants.into_iter().enumerate() {
+            let sensor = RangeFinder::new(Mount::at_centre(0.0), params);
+            assert_eq!(sensor.exact, v < 3, "variant {v}");
+            for t in distances {
+                let (mut a, mut b) = (stream(3, 2, Device::Range(0)), stream(3, 2, Device::Range(0)));
+                let (fast, slow) = (sensor.reading_of(t, &mut a), sensor.reading(t, &mut b));
+                assert_eq!(fast.map(f64::to_bits), slow.map(f64::to_bits), "variant {v}, t = {t}");
+                assert_eq!(a, b, "variant {v}, t = {t}");
             }
         }
     }
