@@ -193,17 +193,7 @@ impl RayWorld<'_> {
         if detect_robots {
             match prepared.discs {
                 // Made from `origin` (see `Prepared::discs`).
-                Some(discs) => {
-                    let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
-                    for d in discs {
-                        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test
-                        // (most discs by its cheaper stand-in, `DiscFromOrigin::wide_of`).
-                        if d.w_sq <= farther && !d.wide_of(dir) && !d.surely_missed_along(dir) {
-                            best = nearer(best, d.cast(dir));
-                            farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, prepared.max_disc_radius));
-                        }
-                    }
-                }
+                Some(discs) => best = nearest_disc_hit(discs.iter(), dir, best, max_range, prepared.max_disc_radius),
                 None => {
                     for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
                         if Some(i) != self.skip {
@@ -215,6 +205,35 @@ impl RayWorld<'_> {
         }
         best
     }
+}
+
+/// The nearest of `best` (a hit so far, length unit) and the hits within `max_range` of the
+/// ray along the unit direction `dir` with `discs` (made from its origin; radii at most
+/// `max_radius`), in their order: [`RayWorld::cast`]'s loop over the bodies.
+///
+/// A disc with [`DiscFromOrigin::wide_of`]`(dir)` changes nothing here (it is skipped, and
+/// `best` and `farther` stay as they were), so leaving such discs out of `discs` gives the same
+/// bits: what [`RangeFinder::cast_among_discs`] does.
+#[inline(always)]
+fn nearest_disc_hit<'a>(
+    discs: impl Iterator<Item = &'a DiscFromOrigin>,
+    dir: Vec2,
+    mut best: Option<f64>,
+    max_range: f64,
+    max_radius: f64,
+) -> Option<f64> {
+    let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
+    for d in discs {
+        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test (most discs
+        // by its cheaper stand-in, `DiscFromOrigin::wide_of`).
+        if d.w_sq <= farther && !d.wide_of(dir) && !d.surely_missed_along(dir) {
+            if let Some(t) = d.cast(dir).filter(|t| *t <= max_range) {
+                best = Some(best.map_or(t, |b: f64| b.min(t)));
+            }
+            farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
+        }
+    }
+    best
 }
 
 /// A bound on `|w|²` (`w` = ray origin − a disc's centre, length unit squared) beyond which
@@ -502,6 +521,9 @@ struct DiscFromOrigin {
     /// A bound on `w·d` (length unit) above which the ray along `d` passes beside the disc or
     /// heads away ([`DiscFromOrigin::wide_of`]); +∞ where no such bound is kept.
     wide_above: f64,
+    /// `wide_above` raised by `10⁻⁹|w|`, for a direction known to within `10⁻¹²`
+    /// ([`DiscFromOrigin::wide_of_near`]); +∞ with it.
+    wide_above_near: f64,
 }
 
 impl DiscFromOrigin {
@@ -510,12 +532,30 @@ impl DiscFromOrigin {
         let w = origin - centre;
         let (w_sq, radius_sq) = (w.dot(w), radius * radius);
         // Where the origin is well outside (see `wide_of`): −√(|w|² − r²), shrunk by 10⁻⁹.
-        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
-            -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9)
+        let (wide_above, wide_above_near) = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
+            let wide_above = -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9);
+            (wide_above, wide_above + 1e-9 * libm::sqrt(w_sq))
         } else {
-            f64::INFINITY
+            (f64::INFINITY, f64::INFINITY)
         };
-        DiscFromOrigin { w, w_sq, radius, wide_above }
+        DiscFromOrigin { w, w_sq, radius, wide_above, wide_above_near }
+    }
+
+    /// Whether [`DiscFromOrigin::wide_of`]`(dir)` holds for every unit direction `dir` as
+    /// `Vec2::from_angle` computes it within `10⁻¹²` of `near` (any vector): then the ray along
+    /// `dir` misses, and this needs no `dir`.
+    ///
+    /// Why. Write `ε = 2⁻⁵³`, `b' = w·near` as computed, `δ = |near − dir| ≤ 10⁻¹²`, `W` the
+    /// computed `|w|²` (within `2ε` of `|w|²`, so `√W ≥ |w|(1 − 2ε)`). `wide_above_near` is
+    /// finite only with `wide_above` (`A`), and `|A| ≤ √W ≤ |w|(1 + 2ε)`, so the computed
+    /// `A + 10⁻⁹√W` is at least `A + 10⁻⁹|w| − 5ε|w|`. A dot product is within `3ε|u||v|` of its
+    /// exact value (`|near| ≤ 2` here, or the test is still sound: see below), so when
+    /// `b' > A + 10⁻⁹√W`, the exact `w·near` exceeds `A + 10⁻⁹|w| − 11ε|w|`, the exact `w·dir`
+    /// exceeds that less `δ|w|`, and the computed `w·dir` (within `4ε|w|`, `|dir| ≤ 1 + 2ε`)
+    /// exceeds `A + |w|(10⁻⁹ − 10⁻¹² − 15ε) > A`: `wide_of(dir)`. (A `near` of any length:
+    /// `δ ≤ 10⁻¹²` bounds it by `1 + 3ε + 10⁻¹²`.) A NaN `b'` compares false.
+    fn wide_of_near(&self, near: Vec2) -> bool {
+        self.w.dot(near) > self.wide_above_near
     }
 
     /// `r²`, length unit squared.
@@ -668,9 +708,64 @@ impl RangeFinder {
         rng: &mut Rng,
     ) -> Option<WallReturn> {
         let t = self.true_distance_near(world, prepared, pose)?;
+        self.return_of(t, rng)
+    }
+
+    /// The return for a true distance `t` (steps 2–5 of the model, and the mount's offset).
+    #[inline(always)]
+    fn return_of(&self, t: f64, rng: &mut Rng) -> Option<WallReturn> {
         let reading = self.reading_of(t, rng)?;
         let range = if self.along == 0.0 { reading } else { reading + self.along };
         Some(WallReturn { mount_angle: self.mount.angle, range })
+    }
+
+    /// [`RangeFinder::measure_near`], the same bits, for a sensor of one ray at the centre of a
+    /// robot at `pose` in a world without a wall, whose bodies are `discs` (made from the
+    /// centre; radii at most `max_radius`), given `heading`, a unit vector within `10⁻¹²` of
+    /// the ray's direction ([`RangeRing::measure`] says why it is).
+    #[inline(always)]
+    fn measure_among_discs(
+        &self,
+        discs: &[DiscFromOrigin],
+        max_radius: f64,
+        pose: Pose,
+        heading: Vec2,
+        rng: &mut Rng,
+    ) -> Option<WallReturn> {
+        let t = self.cast_among_discs(discs, max_radius, pose.phi + self.mount.angle, heading)?;
+        self.return_of(t, rng)
+    }
+
+    /// What [`RayWorld::cast_near`] gives for this sensor's ray at `axis` (finite, radians,
+    /// world frame) among `discs` alone, with `heading` within `10⁻¹²` of its direction.
+    ///
+    /// The discs that [`DiscFromOrigin::wide_of_near`] rules out need no direction, and
+    /// [`nearest_disc_hit`] among the others gives its bits; so a ray that passes beside every
+    /// disc, as most rays of a crowd do, returns `None` without its `sincos`.
+    #[inline(always)]
+    fn cast_among_discs(&self, discs: &[DiscFromOrigin], max_radius: f64, axis: f64, heading: Vec2) -> Option<f64> {
+        let p = &self.params;
+        if !p.detect_robots {
+            // No wall, no bodies: nothing to hit along any direction.
+            return None;
+        }
+        const KEPT: usize = 8;
+        let (mut kept, mut count) = ([0u32; KEPT], 0);
+        for (j, d) in discs.iter().enumerate() {
+            if !d.wide_of_near(heading) {
+                if count == KEPT {
+                    // More discs in the way than kept: all of them, as the cast does.
+                    return nearest_disc_hit(discs.iter(), Vec2::from_angle(axis), None, p.max_range, max_radius);
+                }
+                kept[count] = j as u32;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return None;
+        }
+        let dir = Vec2::from_angle(axis);
+        nearest_disc_hit(kept[..count].iter().map(|&j| &discs[j as usize]), dir, None, p.max_range, max_radius)
     }
 
     /// [`RangeFinder::reading`], bit for bit, without its call where it is [`RangeFinder::exact`].
@@ -761,6 +856,9 @@ pub struct RangeRing {
     axes: Vec<(f64, f64)>,
     /// Whether every sensor sits at the body centre, so all rays start at one point.
     centred: bool,
+    /// Whether, moreover, every sensor casts one ray, along a mount angle of at most 8 radians
+    /// (so that [`RangeRing::measure`] may turn the heading to find the rays' directions).
+    centred_single_rays: bool,
     /// Storage for the wall segments near the robot ([`Wall::near`]).
     near: NearScratch,
     /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
@@ -797,6 +895,8 @@ impl RangeRing {
         }
         let axes = spec.mounts.iter().map(|m| (libm::cos(m.angle), libm::sin(m.angle))).collect();
         let centred = spec.mounts.iter().all(|m| m.position == Vec2::ZERO);
+        let centred_single_rays =
+            centred && sensors.iter().all(|s| s.params.rays <= 1 && s.mount.angle.abs() <= 8.0);
         let reach = sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max);
         let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
         let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
@@ -807,6 +907,7 @@ impl RangeRing {
             neighbours,
             axes,
             centred,
+            centred_single_rays,
             near: NearScratch::default(),
             discs: Vec::new(),
             reach,
@@ -850,6 +951,30 @@ impl RangeRing {
                 self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
                 max_disc_radius = self.discs.iter().fold(0.0, |m: f64, d| m.max(d.radius));
                 discs = Some(&self.discs[..]);
+            }
+            if world.wall.is_none()
+                && self.centred_single_rays
+                && let Some(discs) = discs
+                && pose.phi.abs() <= 4.0
+            {
+                // Bodies only, every ray from the centre: each ray's direction is needed only
+                // if it may hit a body (`RangeFinder::cast_among_discs`), and known well enough
+                // to tell that from the heading turned by its mount's angle.
+                //
+                // Why within 10⁻¹². Write `ε = 2⁻⁵³`. `libm`'s `sincos`, `cos` and `sin` are
+                // within an ulp, so `heading` and each `axes` pair are within `3ε` of the exact
+                // unit vectors at `φ` and at the mount angle `a`, and the turn rounds by another
+                // `4ε` a component: `turned` is within `20ε` of the exact direction at `φ + a`.
+                // The ray's direction is `Vec2::from_angle` of `φ + a` rounded (`|φ + a| ≤ 12`,
+                // so within `12ε`), within `3ε` of the exact direction there. In all under
+                // `40ε < 10⁻¹⁴`.
+                let heading = Vec2::from_angle(pose.phi);
+                let sensors = self.sensors.iter().zip(&self.axes).zip(&mut self.rngs).zip(&mut self.readings);
+                for (((sensor, &(cos, sin)), rng), reading) in sensors {
+                    let turned = Vec2::new(cos * heading.x - sin * heading.y, sin * heading.x + cos * heading.y);
+                    *reading = sensor.measure_among_discs(discs, max_disc_radius, pose, turned, rng);
+                }
+                return &self.readings;
             }
             Prepared {
                 wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
@@ -1118,6 +1243,88 @@ mod tests {
                 let cast = world.cast(pose.position(), pose.phi + m.angle, range, true);
                 let reading = ring.readings()[k].map(|r| r.range);
                 prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(1024))]
+
+        /// A centred ring of single rays among bodies alone, whose rays take their directions
+        /// only where a body may be hit (`RangeFinder::cast_among_discs`), reads each mount's
+        /// `RayWorld::cast` bit for bit: headings to ±4 and mount angles to ±8 (the bounds of
+        /// that path, and beyond them), bodies whose rims the rays graze to within ulps on either
+        /// side, and files of up to 14 bodies along a ray (more in the way than it keeps).
+        #[test]
+        fn bodies_only_ring_readings_are_casts_bit_for_bit(
+            raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..10),
+            phi in prop_oneof![-4.0..4.0f64, Just(4.0), Just(-4.0), Just(4.5), Just(-PI), Just(PI)],
+            mounts in proptest::collection::vec(prop_oneof![-8.0..8.0f64, Just(8.0), Just(-8.5), Just(0.0)], 1..10),
+            grazes in proptest::collection::vec(
+                (0usize..10, 0.5..9.0f64, 0.01..2.0f64, prop_oneof![Just(-1.0), Just(1.0)], -64i64..64,
+                 prop_oneof![Just(0.0), Just(1e-16), Just(1e-14), Just(1e-12), Just(1e-9)]),
+                0..6,
+            ),
+            file in proptest::collection::vec((0.5..11.0f64, 0.05..3.0f64), 0..14),
+            range in 0.5..12.0f64,
+            detect_robots in prop_oneof![4 => Just(true), 1 => Just(false)],
+        ) {
+            let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
+            let own = bodies.len();
+            bodies.push((Vec2::ZERO, 0.5));
+            for &(k, distance, radius, side, nudge, scale) in &grazes {
+                let axis = phi + mounts[k % mounts.len()];
+                let offset = radius * (1.0 + scale * nudge as f64);
+                bodies.push((Vec2::from_angle(axis) * distance + Vec2::from_angle(axis + side * FRAC_PI_2) * offset, radius));
+            }
+            let along = Vec2::from_angle(phi + mounts[0]);
+            bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
+            let world = RayWorld { wall: None, bodies: &bodies, skip: Some(own) };
+            let spec = RangeSpec {
+                mounts: mounts.iter().copied().map(Mount::at_centre).collect(),
+                params: RangeParams { detect_robots, ..RangeParams::ideal(range) },
+            };
+            let mut ring = RangeRing::new(&spec, 0, 1);
+            let pose = Pose::new(0.0, 0.0, phi);
+            ring.measure(&world, pose);
+            for (k, m) in spec.mounts.iter().enumerate() {
+                let cast = world.cast(pose.position(), pose.phi + m.angle, range, detect_robots);
+                let reading = ring.readings()[k].map(|r| r.range);
+                prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+
+        /// `DiscFromOrigin::wide_of_near` of a direction within 10⁻¹² of the ray's implies
+        /// `wide_of` of the ray's, on rays tangent to within a few ulps: the nearby direction
+        /// turned off the ray's by up to 10⁻¹² either way.
+        #[test]
+        fn wide_of_near_implies_wide_of(
+            centre in (-50.0..50.0f64, -50.0..50.0f64),
+            radius in prop_oneof![1e-6..1e-3f64, 0.01..3.0f64],
+            distance in prop_oneof![1.0..1.000_02f64, 1.000_02..1.01f64, 1.01..1e4f64],
+            bearing in -PI..PI,
+            side in prop_oneof![Just(-1.0), Just(1.0)],
+            nudge in -64i64..64,
+            scale in prop_oneof![Just(0.0), Just(1e-15), Just(1e-12), Just(1e-9)],
+            off in prop_oneof![Just(-7e-13), Just(7e-13), -7e-13..7e-13f64],
+            stretch in prop_oneof![Just(-7e-13), Just(7e-13), -7e-13..7e-13f64],
+        ) {
+            let centre = Vec2::new(centre.0, centre.1);
+            let origin = centre + Vec2::from_angle(bearing) * (radius * distance);
+            let disc = DiscFromOrigin::new(origin, centre, radius);
+            let to_centre = centre - origin;
+            let half = libm::asin((radius / to_centre.norm()).min(1.0));
+            let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
+            let dir = Vec2::from_angle(angle);
+            // Within 10⁻¹² of `dir`: moved by `off` across it and `stretch` along it.
+            let near = Vec2::new(dir.x - off * dir.y + stretch * dir.x, dir.y + off * dir.x + stretch * dir.y);
+            prop_assume!((near - dir).norm() <= 1e-12);
+            if disc.wide_of_near(near) {
+                prop_assert!(disc.wide_of(dir));
             }
         }
     }
