@@ -946,10 +946,16 @@ impl RangeRing {
             let range = self.max_range;
             let (mut discs, mut max_disc_radius) = (None, 0.0);
             if self.detects_robots {
-                let seen = world.bodies.iter().enumerate().filter(|&(i, _)| Some(i) != world.skip);
+                // The bodies but the skipped one, as two runs: a list of known length, which
+                // `extend` fills without a test per disc.
+                let (before, after) = match world.skip {
+                    Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
+                    _ => (world.bodies, &[][..]),
+                };
+                let seen = before.iter().chain(after);
                 self.discs.clear();
-                self.discs.extend(seen.map(|(_, &(c, r))| DiscFromOrigin::new(centre, c, r)));
-                max_disc_radius = self.discs.iter().fold(0.0, |m: f64, d| m.max(d.radius));
+                self.discs.extend(seen.clone().map(|&(c, r)| DiscFromOrigin::new(centre, c, r)));
+                max_disc_radius = seen.fold(0.0, |m: f64, &(_, r)| m.max(r));
                 discs = Some(&self.discs[..]);
             }
             if world.wall.is_none()

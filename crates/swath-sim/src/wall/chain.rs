@@ -20,17 +20,51 @@ use super::ON_WALL_RELATIVE;
 /// vertex cannot slip between two segments by rounding.
 const VERTEX_SLACK: f64 = 1e-12;
 
-/// A segment of a chain near some point, with its leaf box in the chain's BVH.
+/// A segment of a chain, with what [`ray_segment`] computes first.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct NearSegment {
+struct Segment {
     a: Vec2,
     b: Vec2,
-    /// `b − a`, and its [`parallel_tolerance`]: what [`ray_segment`] computes first.
+    /// `b − a`, and its [`parallel_tolerance`].
     e: Vec2,
     parallel: f64,
+    /// `|e.x| + |e.y|`, for [`side_margin`].
+    e_l1: f64,
+}
+
+impl Segment {
+    /// Segment `i` of `polyline`.
+    fn of(polyline: &Polyline, i: u32) -> Segment {
+        let s = polyline.segment(i);
+        let (a, b) = (from_parry(s.a), from_parry(s.b));
+        let e = b - a;
+        Segment { a, b, e, parallel: parallel_tolerance(e), e_l1: e.x.abs() + e.y.abs() }
+    }
+
+    /// As a [`NearSegment`] of a query round `centre`, with index `index` (in no block).
+    fn near(&self, index: u32, centre: Vec2) -> NearSegment {
+        NearSegment {
+            pa: self.a - centre,
+            pb: self.b - centre,
+            e_l1: self.e_l1,
+            index,
+            block: 0,
+            block_centre: Vec2::ZERO,
+            block_reach: f64::INFINITY,
+        }
+    }
+}
+
+/// A segment of a chain near some point: what the side test of [`Chain::cast_ray_among`] reads
+/// (the rest of the segment is [`SegmentGrid::segments`]' entry at its index, read only for the
+/// segments that pass it).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearSegment {
     /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
     pa: Vec2,
     pb: Vec2,
+    /// The segment's `|e.x| + |e.y|` ([`Segment::e_l1`]).
+    e_l1: f64,
     /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
     index: u32,
     /// When this segment begins a block of a [`Chain::segments_near`] list: the block's
@@ -55,7 +89,7 @@ pub(super) struct NearSegment {
 /// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch.
 pub(super) fn side_margin(near: &[NearSegment], centre: Vec2, snap: f64) -> f64 {
     let l1 = |v: Vec2| v.x.abs() + v.y.abs();
-    let size = near.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + l1(s.e)));
+    let size = near.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + s.e_l1));
     1e-11 * (size + l1(centre) + snap + 1.0) + 3.0 * snap
 }
 
@@ -98,10 +132,9 @@ struct SegmentGrid {
     starts: Vec<u32>,
     /// Per cell, the segments whose box meets it.
     entries: Vec<GridEntry>,
-    /// Every segment as [`Chain::segments_near`] reports it (its `pa`, `pb` and block set per
-    /// query), in the polyline's order, with its leaf box in the BVH exactly as its traversal
-    /// tests it.
-    segments: Vec<(NearSegment, Aabb)>,
+    /// Every segment, in the polyline's order, with its leaf box in the BVH exactly as its
+    /// traversal tests it.
+    segments: Vec<(Segment, Aabb)>,
     /// Per cell, how far the ends of its segments lie from its centre at most, length units.
     radius: Vec<f64>,
 }
@@ -126,7 +159,7 @@ impl SegmentGrid {
     const MAX_CELLS_PER_SEGMENT: usize = 4;
 
     /// The grid of `segments` with their leaf boxes `boxes` (the same length, in order).
-    fn new(segments: Vec<NearSegment>, boxes: Vec<Aabb>) -> SegmentGrid {
+    fn new(segments: Vec<Segment>, boxes: Vec<Aabb>) -> SegmentGrid {
         let inf = f64::INFINITY;
         let (mut lo, mut hi) = (Vec2::new(inf, inf), Vec2::new(-inf, -inf));
         let mut sides = 0.0;
@@ -246,25 +279,6 @@ impl SegmentGrid {
     }
 }
 
-/// Segment `i` of `polyline` as a [`NearSegment`] of a query round `centre` (in no block).
-fn near_segment(polyline: &Polyline, i: u32, centre: Vec2) -> NearSegment {
-    let s = polyline.segment(i);
-    let (a, b) = (from_parry(s.a), from_parry(s.b));
-    let e = b - a;
-    NearSegment {
-        a,
-        b,
-        e,
-        parallel: parallel_tolerance(e),
-        pa: a - centre,
-        pb: b - centre,
-        index: i,
-        block: 0,
-        block_centre: Vec2::ZERO,
-        block_reach: f64::INFINITY,
-    }
-}
-
 fn to_parry(v: Vec2) -> Vector {
     Vector::new(v.x, v.y)
 }
@@ -344,7 +358,7 @@ impl Chain {
         // Every segment, with its leaf's box exactly as a traversal tests it (a leaf the
         // traversal never reached, were there one, keeps an empty box: never found).
         let segments =
-            (0..polyline.num_segments() as u32).map(|i| near_segment(&polyline, i, Vec2::ZERO)).collect();
+            (0..polyline.num_segments() as u32).map(|i| Segment::of(&polyline, i)).collect();
         let mut boxes = vec![Aabb::new_invalid(); polyline.num_segments()];
         polyline.bvh().traverse(|node| {
             if let Some(b) = node.leaf_data().and_then(|i| boxes.get_mut(i as usize)) {
@@ -422,7 +436,7 @@ impl Chain {
                         grid.close_block(out, head, column, row, centre);
                         (head, column) = (out.len(), e.column as usize);
                     }
-                    out.push(NearSegment { pa: s.a - centre, pb: s.b - centre, ..*s });
+                    out.push(s.near(e.segment, centre));
                 }
             }
             grid.close_block(out, head, column, row, centre);
@@ -442,7 +456,7 @@ impl Chain {
             }
             if let Some(i) = node.leaf_data() {
                 // Each its own block, never skipped whole.
-                out.push(NearSegment { block: 1, ..near_segment(&self.polyline, i, centre) });
+                out.push(NearSegment { block: 1, ..Segment::of(&self.polyline, i).near(i, centre) });
             }
             TraversalAction::Continue
         });
@@ -514,7 +528,8 @@ impl Chain {
                 if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
                     continue;
                 }
-                if let Some(t) = ray_segment_with(start, dir, s.a, s.b, s.e, s.parallel, snap)
+                let (seg, _) = self.grid.segments.get(s.index as usize)?;
+                if let Some(t) = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, snap)
                     && t < best.map_or(limit, |(b, _)| b)
                 {
                     best = Some((t, s));
@@ -608,15 +623,18 @@ mod tests {
     /// The segments `segments_near` and the BVH's traversal find, each as its ends' bits, sorted
     /// (a segment found twice shows); every field of each of the grid's is one of the BVH's.
     fn both(chain: &Chain, centre: Vec2, half_width: f64) -> (Vec<[u64; 4]>, Vec<[u64; 4]>) {
-        let key = |s: &NearSegment| [s.a.x, s.a.y, s.b.x, s.b.y].map(f64::to_bits);
+        let key = |s: &NearSegment| {
+            let (a, b) = chain.segment(s.index);
+            [a.x, a.y, b.x, b.y].map(f64::to_bits)
+        };
         let (mut grid, mut bvh) = (Vec::new(), Vec::new());
         chain.segments_near(centre, half_width, &mut grid);
         chain.segments_near_by_bvh(centre, half_width, &mut bvh);
         let same_fields = |s: &NearSegment, list: &[NearSegment]| {
             list.iter().any(|t| {
                 key(s) == key(t)
-                    && [s.e.x, s.e.y, s.parallel, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
-                        == [t.e.x, t.e.y, t.parallel, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
+                    && [s.e_l1, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
+                        == [t.e_l1, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
                     && s.index == t.index
             })
         };
