@@ -193,7 +193,9 @@ impl RayWorld<'_> {
         if detect_robots {
             match prepared.discs {
                 // Made from `origin` (see `Prepared::discs`).
-                Some(discs) => best = nearest_disc_hit(discs.iter(), dir, best, max_range, prepared.max_disc_radius),
+                Some(discs) => {
+                    best = nearest_disc_hit(discs.iter(), dir, best, max_range, prepared.max_disc_radius)
+                }
                 None => {
                     for (i, &(centre, radius)) in self.bodies.iter().enumerate() {
                         if Some(i) != self.skip {
@@ -649,7 +651,7 @@ impl RangeFinder {
             && params.outlier <= 0.0
             && params.noise_abs == 0.0
             && params.noise_rel == 0.0
-            && !(params.resolution > 0.0);
+            && params.resolution <= 0.0;
         RangeFinder { mount, params, along, exact }
     }
 
@@ -743,7 +745,13 @@ impl RangeFinder {
     /// [`nearest_disc_hit`] among the others gives its bits; so a ray that passes beside every
     /// disc, as most rays of a crowd do, returns `None` without its `sincos`.
     #[inline(always)]
-    fn cast_among_discs(&self, discs: &[DiscFromOrigin], max_radius: f64, axis: f64, heading: Vec2) -> Option<f64> {
+    fn cast_among_discs(
+        &self,
+        discs: &[DiscFromOrigin],
+        max_radius: f64,
+        axis: f64,
+        heading: Vec2,
+    ) -> Option<f64> {
         let p = &self.params;
         if !p.detect_robots {
             // No wall, no bodies: nothing to hit along any direction.
@@ -755,7 +763,13 @@ impl RangeFinder {
             if !d.wide_of_near(heading) {
                 if count == KEPT {
                     // More discs in the way than kept: all of them, as the cast does.
-                    return nearest_disc_hit(discs.iter(), Vec2::from_angle(axis), None, p.max_range, max_radius);
+                    return nearest_disc_hit(
+                        discs.iter(),
+                        Vec2::from_angle(axis),
+                        None,
+                        p.max_range,
+                        max_radius,
+                    );
                 }
                 kept[count] = j as u32;
                 count += 1;
@@ -765,7 +779,13 @@ impl RangeFinder {
             return None;
         }
         let dir = Vec2::from_angle(axis);
-        nearest_disc_hit(kept[..count].iter().map(|&j| &discs[j as usize]), dir, None, p.max_range, max_radius)
+        nearest_disc_hit(
+            kept[..count].iter().map(|&j| &discs[j as usize]),
+            dir,
+            None,
+            p.max_range,
+            max_radius,
+        )
     }
 
     /// [`RangeFinder::reading`], bit for bit, without its call where it is [`RangeFinder::exact`].
@@ -977,7 +997,8 @@ impl RangeRing {
                 let heading = Vec2::from_angle(pose.phi);
                 let sensors = self.sensors.iter().zip(&self.axes).zip(&mut self.rngs).zip(&mut self.readings);
                 for (((sensor, &(cos, sin)), rng), reading) in sensors {
-                    let turned = Vec2::new(cos * heading.x - sin * heading.y, sin * heading.x + cos * heading.y);
+                    let turned =
+                        Vec2::new(cos * heading.x - sin * heading.y, sin * heading.x + cos * heading.y);
                     *reading = sensor.measure_among_discs(discs, max_disc_radius, pose, turned, rng);
                 }
                 return &self.readings;

@@ -357,8 +357,7 @@ impl Chain {
         let polyline = Polyline::new(vertices, Some(indices));
         // Every segment, with its leaf's box exactly as a traversal tests it (a leaf the
         // traversal never reached, were there one, keeps an empty box: never found).
-        let segments =
-            (0..polyline.num_segments() as u32).map(|i| Segment::of(&polyline, i)).collect();
+        let segments = (0..polyline.num_segments() as u32).map(|i| Segment::of(&polyline, i)).collect();
         let mut boxes = vec![Aabb::new_invalid(); polyline.num_segments()];
         polyline.bvh().traverse(|node| {
             if let Some(b) = node.leaf_data().and_then(|i| boxes.get_mut(i as usize)) {
