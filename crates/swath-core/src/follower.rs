@@ -128,9 +128,15 @@ impl FormationErrors {
         FormationErrors {
             d_err: measurement.range - spacing,
             beta_err: wrap_angle(side.sign() * FRAC_PI_2 - measurement.bearing),
-            gamma: wrap_angle(PI - alpha - measurement.bearing),
+            gamma: relative_heading(alpha, measurement.bearing),
         }
     }
+}
+
+/// `γ = wrap(π − α − β)` ([`FormationErrors::gamma`]) from `α` and `β`, radians.
+#[inline]
+pub fn relative_heading(alpha: f64, beta: f64) -> f64 {
+    wrap_angle(PI - alpha - beta)
 }
 
 /// The parallel-formation law of the paper, eq. (9), for a follower on either side.
@@ -165,7 +171,13 @@ impl FollowerLaw {
     /// The command of eq. (9) from the follower's measurement and its predecessor's message.
     #[inline]
     pub fn command(&self, measurement: RelativeMeasurement, message: PredecessorMessage) -> Command {
-        let e = self.errors(measurement, message);
+        self.command_from(self.errors(measurement, message), message)
+    }
+
+    /// [`FollowerLaw::command`] from the errors it acts on, `e` = [`FollowerLaw::errors`] of
+    /// the measurement and `message`.
+    #[inline]
+    pub fn command_from(&self, e: FormationErrors, message: PredecessorMessage) -> Command {
         let sigma = self.side.sign();
         let FollowerGains { a, b, c } = self.gains;
         let omega = sigma * b * message.v * e.d_err - c * e.gamma + message.omega;

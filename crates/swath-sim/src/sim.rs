@@ -13,9 +13,9 @@
 //! with rays that see every formation's robots as the period starts, and shows the observer
 //! the same sequence afterwards.
 
-use core::f64::consts::FRAC_PI_2;
+use core::f64::consts::{FRAC_PI_2, PI};
 
-use swath_core::follower::{Command, FollowerLaw, FormationErrors, PredecessorMessage};
+use swath_core::follower::{Command, FollowerLaw, FormationErrors, PredecessorMessage, relative_heading};
 use swath_core::math::{Pose, Vec2, wrap_angle};
 use swath_core::scripted::{ScriptEntry, ScriptedLeader};
 use swath_core::servo::{ServoEvent, ServoInput, ServoMode, WallReturn, WallServo};
@@ -74,6 +74,14 @@ pub struct ErrorRow {
     pub gamma: Option<f64>,
     /// Leader's distance to the wall minus `d_w`, length unit.
     pub wall_err: Option<f64>,
+}
+
+impl ErrorRow {
+    /// A follower's row: its formation errors.
+    #[inline]
+    fn of_follower(e: FormationErrors) -> ErrorRow {
+        ErrorRow { d_err: Some(e.d_err), beta_err: Some(e.beta_err), gamma: Some(e.gamma), wall_err: None }
+    }
 }
 
 /// What an observer is shown each period.
@@ -204,6 +212,11 @@ pub(crate) struct Formation {
     rings: Vec<Option<RangeRing>>,
     /// Whether any robot has a ring (else there is nothing to measure: no rays, as in W3).
     any_ring: bool,
+    /// Whether every follower's link is ideal, for the whole run: noiseless relative devices
+    /// sampled every period, of unlimited range and full field of view, links without latency
+    /// or loss, no faults, no wheel limits, and every pose finite at the start. The followers
+    /// then take [`Formation::follow_ideally`] (as in W3), else [`Formation::follow`].
+    ideal_followers: bool,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
     /// own (alone), or those of a crowd near the robot whose ring is measured.
     bodies: Vec<(Vec2, f64)>,
@@ -407,6 +420,18 @@ impl Formation {
             })
             .collect();
         let any_ring = rings.iter().any(Option::is_some);
+        let (relative, link) = (&sensing.relative, &sensing.link);
+        let ideal_followers = scenario.faults.is_empty()
+            && drive.is_none()
+            && relative.mode == RelativeMode::RangeBearing
+            && relative.range_noise == 0.0
+            && relative.bearing_noise == 0.0
+            && relative.update_period == 0.0
+            && relative.max_range == f64::INFINITY
+            && 0.5 * relative.fov >= PI
+            && link.latency == 0
+            && link.loss <= 0.0
+            && rows.iter().all(|r| r.pose.is_finite());
         let radii: Vec<f64> = std::iter::once(scenario.leader.radius)
             .chain(std::iter::repeat_n(f.radius, f.followers))
             .collect();
@@ -417,6 +442,7 @@ impl Formation {
             links,
             rings,
             any_ring,
+            ideal_followers,
             bodies: Vec::with_capacity(f.followers + 1),
             ray_anchors: vec![None; f.followers + 1],
             ray_margin,
@@ -511,7 +537,6 @@ impl Formation {
         neighbours: Neighbours<'_>,
         observer: &mut dyn Observer,
     ) -> Result<(), SimError> {
-        let dt = self.scenario.dt;
         let t = self.time();
         let offset = self.offset;
         while let Some(f) = self.scenario.faults.get(self.faults_announced).copied().filter(|f| f.t <= t) {
@@ -590,9 +615,32 @@ impl Formation {
             observer.on_leader_frame_switch(t, offset + 1, origin)?;
         }
 
-        // Followers, in chain order. The loop borrows the formation's parts apart: follower
-        // `k + 1` (0-based row) with its law and link; its predecessor's row is the one before,
-        // whose command was applied just before.
+        if self.ideal_followers {
+            self.follow_ideally(t);
+        } else {
+            self.follow(t);
+        }
+
+        // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
+        if self.drive.is_some() {
+            for (i, s) in self.saturated.iter_mut().enumerate() {
+                if s.1 && !s.0 {
+                    observer.on_event(t, offset + i + 1, "saturation")?;
+                }
+                *s = (s.1, false);
+            }
+        }
+        self.ground_truth(wall, t);
+        Ok(())
+    }
+
+    /// The followers' sensing, messages and commands of period `t`, in chain order, with their
+    /// ground truth.
+    fn follow(&mut self, t: f64) {
+        let dt = self.scenario.dt;
+        // The loop borrows the formation's parts apart: follower `k + 1` (0-based row) with its
+        // law and link; its predecessor's row is the one before, whose command was applied just
+        // before.
         let Formation {
             scenario, rows, laws, links, radii, rings, errors, metrics, drive, saturated, ..
         } = self;
@@ -602,7 +650,7 @@ impl Formation {
             (&mut rows[..=n], &radii[..=n], &rings[..=n], &mut errors[..=n], &mut saturated[..=n]);
         for (k, (law, l)) in laws.iter().zip(links.iter_mut()).enumerate() {
             let (pred, me) = (rows[k], rows[k + 1]);
-            let truth = LinkTruth::new(pred.pose, me.pose);
+            let truth = link_truth(pred.pose, me.pose);
             let sigma = law.side.sign();
             let (link_silent, blind, stopped) = (
                 faulty(faults, k + 1, FaultKind::Link, t),
@@ -653,30 +701,51 @@ impl Formation {
             } else {
                 limited(drive.as_ref(), me.command, command, dt, metrics, &mut saturated[k + 1].1)
             };
-            // The ground truth of this follower: its errors from the link's true geometry (each
-            // follower's go to its own accumulator, so their order among the metrics' updates
-            // does not matter).
-            let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
-            errors[k + 1] = ErrorRow {
-                d_err: Some(e.d_err),
-                beta_err: Some(e.beta_err),
-                gamma: Some(e.gamma),
-                wall_err: None,
+            errors[k + 1] = follower_truth(law, &truth, k, t, metrics);
+        }
+    }
+
+    /// [`Formation::follow`] where every follower's link is ideal (`ideal_followers`): the
+    /// same commands and ground truth, bit for bit, without the devices, the link and the
+    /// limits, which change nothing there:
+    ///
+    /// - each relative device is noiseless and sampled every period, so it returns the truth
+    ///   wherever it sees the target ([`RelativeDevice::measure_truth`]); and it always does:
+    ///   its range is unlimited (`range > ∞` is false, NaN included), and the bearing is
+    ///   `wrap_angle(θ − φ)` with `θ` an `atan2` (within [−π, π], or NaN) and `φ` finite (the
+    ///   poses are checked at the start and every pose a move stores has passed
+    ///   [`all_finite`]), so it is within (−π, π] or NaN, never beyond the half field of view
+    ///   `fov/2 ≥ π`;
+    /// - the link has no latency and no loss: the message is received in the period it is sent,
+    ///   at age 0 (fresh), and nothing else reads the link (so it is not kept up to date: a
+    ///   formation is ideal or not for its whole run, and only [`Formation::follow`] reads it);
+    /// - no faults (no silent link, blind sensor or stopped follower) and no wheel limits
+    ///   (`limited` returns the command as it is).
+    // Not inlined: in `sense_and_control`, `LinkTruth::new` was not inlined into it.
+    #[inline(never)]
+    fn follow_ideally(&mut self, t: f64) {
+        let Formation { rows, laws, errors, metrics, .. } = self;
+        let n = laws.len();
+        let (rows, errors) = (&mut rows[..=n], &mut errors[..=n]);
+        for (k, law) in laws.iter().enumerate() {
+            let (pred, me) = (rows[k], rows[k + 1]);
+            let truth = link_truth(pred.pose, me.pose);
+            let message = PredecessorMessage {
+                v: pred.command.v,
+                omega: pred.command.omega,
+                alpha: alpha_from_bearing(truth.to_follower.bearing),
+            };
+            // The law's errors are the ground truth's but for γ: the same measurement (the
+            // truth), with the α of the message rather than the true one.
+            let seen = law.errors(truth.to_predecessor, message);
+            rows[k + 1].command = law.command_from(seen, message);
+            let e = FormationErrors {
+                gamma: relative_heading(truth.alpha, truth.to_predecessor.bearing),
+                ..seen
             };
             metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
+            errors[k + 1] = ErrorRow::of_follower(e);
         }
-
-        // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
-        if self.drive.is_some() {
-            for (i, s) in self.saturated.iter_mut().enumerate() {
-                if s.1 && !s.0 {
-                    observer.on_event(t, offset + i + 1, "saturation")?;
-                }
-                *s = (s.1, false);
-            }
-        }
-        self.ground_truth(wall, t);
-        Ok(())
     }
 
     /// The rings of this period: each sees `wall` (unless it is surely out of reach) and, if it
@@ -760,46 +829,53 @@ impl Formation {
         // Taken now, so that a move cut short by an error leaves no bound behind.
         let pair_floor = self.pair_floor.take();
         let mut longest_move_sq = 0.0_f64;
-        for i in 0..self.rows.len() {
-            let row = self.rows[i];
-            let mut next = self.scenario.integration.step(row.pose, row.command.v, row.command.omega, dt);
+        // The loop borrows the formation's parts apart, so that its slices are bounds-checked
+        // once and their lengths are not reloaded after every store.
+        let Formation {
+            scenario, rows, radii, wall_distances, touching_wall, metrics, leader, coverage, ..
+        } = self;
+        let integration = scenario.integration;
+        let n = rows.len();
+        let (radii, touching_wall) = (&radii[..n], &mut touching_wall[..n]);
+        for (i, row) in rows.iter_mut().enumerate() {
+            let from = *row;
+            let mut next = integration.step(from.pose, from.command.v, from.command.omega, dt);
             // The command and the pose it leads to checked by one test (the step is a pure
             // function, so taking it first changes nothing); which one went bad, only then.
-            if !all_finite([row.command.v, row.command.omega, next.x, next.y, next.phi]) {
-                let quantity = if row.command.is_finite() { "pose" } else { "command" };
+            if !all_finite([from.command.v, from.command.omega, next.x, next.y, next.phi]) {
+                let quantity = if from.command.is_finite() { "pose" } else { "command" };
                 return Err(SimError::NonFinite { robot: offset + i + 1, quantity, t });
             }
             let stepped = next;
-            let blocked =
-                wall.is_some_and(|w| blocks(w, row.pose, next, self.radii[i], self.wall_distances[i]));
+            let blocked = wall.is_some_and(|w| blocks(w, from.pose, next, radii[i], wall_distances[i]));
             if blocked {
                 // The wall stops the body; the wheels can still turn it on the spot.
-                next = Pose::new(row.pose.x, row.pose.y, next.phi);
+                next = Pose::new(from.pose.x, from.pose.y, next.phi);
             }
-            if blocked && !self.touching_wall[i] {
-                self.metrics.wall_collisions += 1;
+            if blocked && !touching_wall[i] {
+                metrics.wall_collisions += 1;
                 observer.on_event(t, offset + i + 1, "wall_collision")?;
             }
-            self.touching_wall[i] = blocked;
+            touching_wall[i] = blocked;
             if i == 0 {
-                self.metrics.path_length += (next.position() - row.pose.position()).norm();
-                if let LeaderController::Servo { odometry, .. } = &mut self.leader {
+                metrics.path_length += (next.position() - from.pose.position()).norm();
+                if let LeaderController::Servo { odometry, .. } = leader {
                     let (odo, rng) = &mut **odometry;
                     // The encoders measure the wheels' motion: blocked by a wall, they slip.
-                    let world_step = (self.scenario.integration, row.pose, stepped);
-                    odo.update_after(row.command, dt, rng, world_step);
+                    let world_step = (integration, from.pose, stepped);
+                    odo.update_after(from.command, dt, rng, world_step);
                 }
             }
-            if let Some(c) = &mut self.coverage {
-                c.sweep(i, row.pose, next);
+            if let Some(c) = coverage {
+                c.sweep(i, from.pose, next);
             }
-            let moved = next.position() - row.pose.position();
+            let moved = next.position() - from.pose.position();
             // (A comparison rather than `f64::max`: the positions are finite, so no NaN.)
             let move_sq = moved.dot(moved);
             if move_sq > longest_move_sq {
                 longest_move_sq = move_sq;
             }
-            self.rows[i].pose = next;
+            row.pose = next;
         }
         self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, longest_move_sq));
         if let Some(c) = &mut self.coverage {
@@ -1022,6 +1098,30 @@ fn limited(
         }
         None => command,
     }
+}
+
+/// [`LinkTruth::new`], inlined into both follower loops: with two call sites LLVM keeps it
+/// out of line (its poses passed through the stack, +25 instructions a follower in W3); with
+/// one, inside this always inlined wrapper, it inlines it here.
+#[inline(always)]
+fn link_truth(predecessor: Pose, follower: Pose) -> LinkTruth {
+    LinkTruth::new(predecessor, follower)
+}
+
+/// The ground truth of follower `k` (0-based) at time `t`: its errors from the link's true
+/// geometry `truth`, into `metrics` and returned as its row. Each follower's errors go to its
+/// own accumulator, so their order among the metrics' updates does not matter.
+#[inline]
+fn follower_truth(
+    law: &FollowerLaw,
+    truth: &LinkTruth,
+    k: usize,
+    t: f64,
+    metrics: &mut MetricsAccumulator,
+) -> ErrorRow {
+    let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
+    metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
+    ErrorRow::of_follower(e)
 }
 
 /// Slack on the Lipschitz bound of [`Formation::wall_clearances`], length unit: far above the
@@ -1473,6 +1573,69 @@ mod tests {
                 prop_assert!(!surely_farther(floor, std_least), "floor {} against {}", floor, std_least);
                 prop_assert!(!surely_farther(floor, libm_least), "floor {} against {}", floor, libm_least);
             }
+        }
+    }
+
+    /// The ideal followers' loop gives the general loop's bits, step after step: W3's chains
+    /// (turning left and right first), mirrored to the left, and with large initial offsets
+    /// (bearings and headings near ±π, where the angles wrap); every pose, command and
+    /// ground-truth error, and the metrics at the end.
+    #[test]
+    fn ideal_followers_match_the_general_loop() {
+        use swath_core::follower::Side;
+        let offsets = vec![Pose::new(1.5, 2.5, 3.0), Pose::new(-2.0, 3.9, -3.1), Pose::new(0.5, -1.0, 3.14)];
+        for (k, side, wide) in [
+            (0, Side::Right, false),
+            (1, Side::Right, false),
+            (2, Side::Left, false),
+            (3, Side::Left, true),
+            (4, Side::Right, true),
+        ] {
+            let mut scenario = crate::bench::w3_chain(k, 1_500).unwrap();
+            scenario.formation.side = side;
+            if wide {
+                scenario.formation.initial_offsets = offsets.clone();
+            }
+            let mut fast = Simulation::new(scenario.clone()).unwrap();
+            let mut general = Simulation::new(scenario).unwrap();
+            assert!(fast.formation.ideal_followers);
+            general.formation.ideal_followers = false;
+            let bits = |sim: &Simulation| {
+                let f = &sim.formation;
+                let rows: Vec<[u64; 5]> = f
+                    .rows
+                    .iter()
+                    .map(|r| [r.pose.x, r.pose.y, r.pose.phi, r.command.v, r.command.omega].map(f64::to_bits))
+                    .collect();
+                let errors: Vec<[Option<u64>; 4]> = f
+                    .errors
+                    .iter()
+                    .map(|e| [e.d_err, e.beta_err, e.gamma, e.wall_err].map(|x| x.map(f64::to_bits)))
+                    .collect();
+                (rows, errors)
+            };
+            while !fast.is_done() {
+                fast.step(&mut ()).unwrap();
+                general.step(&mut ()).unwrap();
+                assert_eq!(bits(&fast), bits(&general), "chain {k}, {side:?}, step {}", fast.formation.step);
+            }
+            assert_eq!(format!("{:?}", fast.metrics()), format!("{:?}", general.metrics()));
+        }
+    }
+
+    /// A formation with noise, a link latency or a fault takes the general loop.
+    #[test]
+    fn only_ideal_formations_take_the_ideal_loop() {
+        let ideal = crate::bench::w3_chain(0, 10).unwrap();
+        assert!(Formation::new(ideal.clone(), None, 0.0, 0).ideal_followers);
+        let mut noisy = ideal.clone();
+        noisy.sensing.relative.bearing_noise = 0.01;
+        let mut late = ideal.clone();
+        late.sensing.link.latency = 1;
+        let mut narrow = ideal.clone();
+        narrow.sensing.relative.fov = 3.0;
+        for scenario in [noisy, late, narrow] {
+            assert!(!Formation::new(scenario, None, 0.0, 0).ideal_followers);
         }
     }
 
