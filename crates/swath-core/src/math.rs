@@ -127,7 +127,7 @@ impl Rotation {
     #[inline]
     pub fn new(angle: f64) -> Self {
         // One argument reduction for both; the same bits as `sin` and `cos` apart.
-        let (sin, cos) = libm::sincos(angle);
+        let (sin, cos) = sincos(angle);
         Rotation { sin, cos }
     }
 
@@ -287,6 +287,77 @@ fn wrap_far_angle(angle: f64) -> f64 {
     a
 }
 
+/// `libm::sincos(x)`, bit for bit, with its usual case inlined: for `2⁻²⁷√2 ≤ |x| ≲ π/4`
+/// (the high word of `|x|` in `0x3e46a09e..=0x3fe921fb`, the headings of a formation that
+/// does not turn far) libm's `sincos` returns `(k_sin(x, 0, 0), k_cos(x, 0))` with no argument
+/// reduction, and [`kernel_sin`] and [`kernel_cos`] are those kernels, the same floating-point
+/// operations in the same order (Rust does not contract them into fused multiply-adds), so the
+/// same bits. Every other argument goes to libm. A call costs about ten instructions more
+/// than the kernels; the test `inlined_kernels_match_libm` checks the cases against libm.
+#[inline]
+fn sincos(x: f64) -> (f64, f64) {
+    let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
+    if (0x3e46_a09e..=0x3fe9_21fb).contains(&ix) {
+        return (kernel_sin(x), kernel_cos(x));
+    }
+    libm::sincos(x)
+}
+
+/// `libm::sin(x)`, bit for bit, with its usual case inlined: for `2⁻²⁶ ≤ |x| ≲ π/4` (the high
+/// word of `|x|` in `0x3e500000..=0x3fe921fb`) libm's `sin` is `k_sin(x, 0, 0)`, which
+/// [`kernel_sin`] is ([`sincos`] says why the bits are the same).
+#[inline]
+fn sin(x: f64) -> f64 {
+    let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
+    if (0x3e50_0000..=0x3fe9_21fb).contains(&ix) {
+        return kernel_sin(x);
+    }
+    libm::sin(x)
+}
+
+// The two kernels below are libm's (0.2, `k_sin.rs` and `k_cos.rs`), from FreeBSD's
+// `k_sin.c` and `k_cos.c`:
+//
+//   Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+//   Developed at SunPro, a Sun Microsystems, Inc. business.
+//   Permission to use, copy, modify, and distribute this software is freely granted,
+//   provided that this notice is preserved.
+
+/// libm's `k_sin(x, 0.0, 0)`: sin(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0.
+#[inline]
+fn kernel_sin(x: f64) -> f64 {
+    const S1: f64 = -1.66666666666666324348e-01; // 0xBFC55555, 0x55555549
+    const S2: f64 = 8.33333333332248946124e-03; // 0x3F811111, 0x1110F8A6
+    const S3: f64 = -1.98412698298579493134e-04; // 0xBF2A01A0, 0x19C161D5
+    const S4: f64 = 2.75573137070700676789e-06; // 0x3EC71DE3, 0x57B1FE7D
+    const S5: f64 = -2.50507602534068634195e-08; // 0xBE5AE5E6, 0x8A2B9CEB
+    const S6: f64 = 1.58969099521155010221e-10; // 0x3DE5D93A, 0x5ACFD57C
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * x;
+    x + v * (S1 + z * r)
+}
+
+/// libm's `k_cos(x, 0.0)`: cos(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0 (kept
+/// in the last line as libm computes it: `x · 0` is a signed zero).
+#[inline]
+fn kernel_cos(x: f64) -> f64 {
+    const C1: f64 = 4.16666666666666019037e-02; // 0x3FA55555, 0x5555554C
+    const C2: f64 = -1.38888888888741095749e-03; // 0xBF56C16C, 0x16C15177
+    const C3: f64 = 2.48015872894767294178e-05; // 0x3EFA01A0, 0x19CB1590
+    const C4: f64 = -2.75573143513906633035e-07; // 0xBE927E4F, 0x809C52AD
+    const C5: f64 = 2.08757232129817482790e-09; // 0x3E21EE9E, 0xBDB4B1C4
+    const C6: f64 = -1.13596475577881948265e-11; // 0xBDA8FAE9, 0xBE8838D4
+    let y = 0.0;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
 /// Advances a unicycle pose (paper eq. (1)) over `dt` with `(v, ω)` held constant: the exact arc.
 ///
 /// `x += v/ω (sin(φ+ωdt) − sin φ)`, `y −= v/ω (cos(φ+ωdt) − cos φ)`, written without the
@@ -299,7 +370,7 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         // Taylor series of sin(h)/h; the next term, h⁴/120, is below 1e-18 here.
         1.0 - h * h / 6.0
     } else {
-        libm::sin(h) / h
+        sin(h) / h
     };
     let chord = v * dt * sinc;
     let dir = Vec2::from_angle(pose.phi + h);
@@ -309,6 +380,7 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::FRAC_PI_4;
 
     #[test]
     fn wrap_angle_range_and_edges() {
@@ -348,6 +420,66 @@ mod tests {
                 (libm::cos(a).to_bits(), libm::sin(a).to_bits()),
                 "{a:e}"
             );
+        }
+    }
+
+    /// The inlined `sincos` and `sin` give libm's bits: every argument of the kernels' range
+    /// on a fine grid and at random (by the bits: every binade alike), their edges and either
+    /// side of them, and arguments outside (tiny, subnormal, zeros, large, non-finite).
+    #[test]
+    fn inlined_kernels_match_libm() {
+        let check = |x: f64| {
+            let (s, c) = sincos(x);
+            let (es, ec) = libm::sincos(x);
+            assert!(s.to_bits() == es.to_bits() || (s.is_nan() && es.is_nan()), "sin part {x:e}");
+            assert!(c.to_bits() == ec.to_bits() || (c.is_nan() && ec.is_nan()), "cos part {x:e}");
+            let (s, es) = (sin(x), libm::sin(x));
+            assert!(s.to_bits() == es.to_bits() || (s.is_nan() && es.is_nan()), "sin {x:e}");
+        };
+        let edges =
+            [0x3e46_a09e_u64, 0x3e50_0000, 0x3fe9_21fb, 0x3fe9_21fc].map(|hi| f64::from_bits(hi << 32));
+        let specials = [
+            0.0,
+            5e-324,
+            1e-310,
+            1e-20,
+            0.785,
+            FRAC_PI_4,
+            0.8,
+            1.0,
+            3.0,
+            1e6,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for v in edges.into_iter().chain(specials) {
+            let mut x = v;
+            for _ in 0..64 {
+                check(x);
+                check(-x);
+                x = libm::nextafter(x, f64::INFINITY);
+            }
+            let mut x = v;
+            for _ in 0..64 {
+                check(x);
+                check(-x);
+                x = libm::nextafter(x, 0.0);
+            }
+        }
+        for k in 0..=400_000 {
+            check(-1.0 + f64::from(k) / 200_000.0);
+        }
+        // A xorshift over the bits between the tiny cut and π/4, and a little beyond.
+        let (lo, hi) = (f64::from_bits(0x3e46_a09e_u64 << 32).to_bits(), 0.9f64.to_bits());
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let x = f64::from_bits(lo + state % (hi - lo));
+            check(x);
+            check(-x);
         }
     }
 
