@@ -215,7 +215,7 @@ pub(crate) struct Formation {
     /// Whether every follower's link is ideal, for the whole run: noiseless relative devices
     /// sampled every period, of unlimited range and full field of view, links without latency
     /// or loss, no faults, no wheel limits, and every pose finite at the start. The followers
-    /// then take [`Formation::follow_ideally`] (as in W3), else [`Formation::follow`].
+    /// then take [`ideal_command`] (as in W3), else [`FollowerSensing::command`].
     ideal_followers: bool,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
     /// own (alone), or those of a crowd near the robot whose ring is measured.
@@ -615,11 +615,7 @@ impl Formation {
             observer.on_leader_frame_switch(t, offset + 1, origin)?;
         }
 
-        if self.ideal_followers {
-            self.follow_ideally(t);
-        } else {
-            self.follow(t);
-        }
+        self.follow(t);
 
         // Only wheel limits saturate (`apply_limits`): without them every flag stays false.
         if self.drive.is_some() {
@@ -635,115 +631,44 @@ impl Formation {
     }
 
     /// The followers' sensing, messages and commands of period `t`, in chain order, with their
-    /// ground truth.
+    /// ground truth: by [`ideal_command`] where the links are ideal (`ideal_followers`), else
+    /// through the devices and the links ([`FollowerSensing::command`]).
     fn follow(&mut self, t: f64) {
-        let dt = self.scenario.dt;
+        let ideal = self.ideal_followers;
         // The loop borrows the formation's parts apart: follower `k + 1` (0-based row) with its
         // law and link; its predecessor's row is the one before, whose command was applied just
         // before.
         let Formation {
             scenario, rows, laws, links, radii, rings, errors, metrics, drive, saturated, ..
         } = self;
-        let faults = &scenario.faults[..];
         let n = laws.len().min(links.len());
-        let (rows, radii, rings, errors, saturated) =
-            (&mut rows[..=n], &radii[..=n], &rings[..=n], &mut errors[..=n], &mut saturated[..=n]);
+        let (rows, errors, saturated) = (&mut rows[..=n], &mut errors[..=n], &mut saturated[..=n]);
+        let mut sensing = FollowerSensing {
+            faults: &scenario.faults,
+            radii: &radii[..=n],
+            rings: &rings[..=n],
+            drive: drive.as_ref(),
+            metrics,
+            t,
+            dt: scenario.dt,
+        };
         for (k, (law, l)) in laws.iter().zip(links.iter_mut()).enumerate() {
             let (pred, me) = (rows[k], rows[k + 1]);
-            let truth = link_truth(pred.pose, me.pose);
-            let sigma = law.side.sign();
-            let (link_silent, blind, stopped) = (
-                faulty(faults, k + 1, FaultKind::Link, t),
-                faulty(faults, k + 2, FaultKind::Sensor, t),
-                faulty(faults, k + 2, FaultKind::Stop, t),
-            );
-            // R_{i−1} measures the bearing of R_i (expected at −σπ/2) and sends α with its
-            // applied command of this period.
-            let target = RelativeTarget {
-                position: me.pose.position(),
-                radius: radii[k + 1],
-                expected_bearing: -sigma * FRAC_PI_2,
-            };
-            let (dev, rng) = &mut l.to_follower;
-            if let Some(seen) = dev
-                .measure_truth(t, truth.to_follower, &target, rings[k].as_ref(), rng)
-                .filter(|_| !link_silent)
-            {
-                let message = PredecessorMessage {
-                    v: pred.command.v,
-                    omega: pred.command.omega,
-                    alpha: alpha_from_bearing(seen.bearing),
-                };
-                l.link.0.send(message, &mut l.link.1);
-            }
-            // A held message older than STALE_MESSAGE describes a predecessor that may have
-            // stopped long ago: following it would run away, so it counts as no message.
-            // (Age 0, a message of this period, is fresh for any dt: 0 · dt = 0; without the
-            // conversion.)
-            let fresh = |age: Option<u64>| age.is_some_and(|a| a == 0 || a as f64 * dt <= STALE_MESSAGE);
-            let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
-            let target = RelativeTarget {
-                position: pred.pose.position(),
-                radius: radii[k],
-                expected_bearing: sigma * FRAC_PI_2,
-            };
-            let (dev, rng) = &mut l.to_predecessor;
-            let measurement = dev
-                .measure_truth(t, truth.to_predecessor, &target, rings[k + 1].as_ref(), rng)
-                .filter(|_| !blind);
-            // Fallback without a measurement or a message: stop (bounded, and never runs away).
-            let command = match (measurement, message) {
-                (Some(m), Some(msg)) => law.command(m, msg),
-                _ => Command::STOP,
-            };
-            rows[k + 1].command = if stopped {
-                Command::STOP
+            // The one call of `LinkTruth::new` for both ways: with one in each, LLVM kept it out
+            // of line (its poses through the stack: +23 instructions a follower in W3).
+            let truth = LinkTruth::new(pred.pose, me.pose);
+            let e = if ideal {
+                let (command, e) = ideal_command(law, &truth, pred.command);
+                rows[k + 1].command = command;
+                e
             } else {
-                limited(drive.as_ref(), me.command, command, dt, metrics, &mut saturated[k + 1].1)
+                rows[k + 1].command = sensing.command(k, law, l, (pred, me), truth, &mut saturated[k + 1].1);
+                FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha)
             };
-            errors[k + 1] = follower_truth(law, &truth, k, t, metrics);
-        }
-    }
-
-    /// [`Formation::follow`] where every follower's link is ideal (`ideal_followers`): the
-    /// same commands and ground truth, bit for bit, without the devices, the link and the
-    /// limits, which change nothing there:
-    ///
-    /// - each relative device is noiseless and sampled every period, so it returns the truth
-    ///   wherever it sees the target ([`RelativeDevice::measure_truth`]); and it always does:
-    ///   its range is unlimited (`range > ∞` is false, NaN included), and the bearing is
-    ///   `wrap_angle(θ − φ)` with `θ` an `atan2` (within [−π, π], or NaN) and `φ` finite (the
-    ///   poses are checked at the start and every pose a move stores has passed
-    ///   [`all_finite`]), so it is within (−π, π] or NaN, never beyond the half field of view
-    ///   `fov/2 ≥ π`;
-    /// - the link has no latency and no loss: the message is received in the period it is sent,
-    ///   at age 0 (fresh), and nothing else reads the link (so it is not kept up to date: a
-    ///   formation is ideal or not for its whole run, and only [`Formation::follow`] reads it);
-    /// - no faults (no silent link, blind sensor or stopped follower) and no wheel limits
-    ///   (`limited` returns the command as it is).
-    // Not inlined: in `sense_and_control`, `LinkTruth::new` was not inlined into it.
-    #[inline(never)]
-    fn follow_ideally(&mut self, t: f64) {
-        let Formation { rows, laws, errors, metrics, .. } = self;
-        let n = laws.len();
-        let (rows, errors) = (&mut rows[..=n], &mut errors[..=n]);
-        for (k, law) in laws.iter().enumerate() {
-            let (pred, me) = (rows[k], rows[k + 1]);
-            let truth = link_truth(pred.pose, me.pose);
-            let message = PredecessorMessage {
-                v: pred.command.v,
-                omega: pred.command.omega,
-                alpha: alpha_from_bearing(truth.to_follower.bearing),
-            };
-            // The law's errors are the ground truth's but for γ: the same measurement (the
-            // truth), with the α of the message rather than the true one.
-            let seen = law.errors(truth.to_predecessor, message);
-            rows[k + 1].command = law.command_from(seen, message);
-            let e = FormationErrors {
-                gamma: relative_heading(truth.alpha, truth.to_predecessor.bearing),
-                ..seen
-            };
-            metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
+            // The ground truth of this follower: its errors from the link's true geometry (each
+            // follower's go to its own accumulator, so their order among the metrics' updates
+            // does not matter).
+            sensing.metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
             errors[k + 1] = ErrorRow::of_follower(e);
         }
     }
@@ -1100,28 +1025,120 @@ fn limited(
     }
 }
 
-/// [`LinkTruth::new`], inlined into both follower loops: with two call sites LLVM keeps it
-/// out of line (its poses passed through the stack, +25 instructions a follower in W3); with
-/// one, inside this always inlined wrapper, it inlines it here.
-#[inline(always)]
-fn link_truth(predecessor: Pose, follower: Pose) -> LinkTruth {
-    LinkTruth::new(predecessor, follower)
+/// What a follower's sensing reads besides its own link, and the metrics it counts in, for
+/// [`FollowerSensing::command`].
+struct FollowerSensing<'a> {
+    faults: &'a [Fault],
+    /// Every robot's body radius, length unit.
+    radii: &'a [f64],
+    /// Every robot's range ring, if it has one.
+    rings: &'a [Option<RangeRing>],
+    drive: Option<&'a DiffDrive>,
+    metrics: &'a mut MetricsAccumulator,
+    /// The period's time and length, seconds.
+    t: f64,
+    dt: f64,
 }
 
-/// The ground truth of follower `k` (0-based) at time `t`: its errors from the link's true
-/// geometry `truth`, into `metrics` and returned as its row. Each follower's errors go to its
-/// own accumulator, so their order among the metrics' updates does not matter.
+impl FollowerSensing<'_> {
+    /// The command of follower `k` (0-based; robot `k + 2`) with `law` and `link`, the rows
+    /// `(predecessor, follower)` as the period starts and `truth` their link's geometry: the
+    /// predecessor's bearing of it and its message through the link, the follower's own
+    /// measurement, the law, the faults and the wheel limits (a saturation flagged in
+    /// `saturated`).
+    // Not inlined: its one call in `Formation::follow` stays small beside the ideal way.
+    #[inline(never)]
+    fn command(
+        &mut self,
+        k: usize,
+        law: &FollowerLaw,
+        link: &mut FollowerLink,
+        (pred, me): (RobotRow, RobotRow),
+        truth: LinkTruth,
+        saturated: &mut bool,
+    ) -> Command {
+        let (t, dt, l) = (self.t, self.dt, link);
+        let sigma = law.side.sign();
+        let (link_silent, blind, stopped) = (
+            faulty(self.faults, k + 1, FaultKind::Link, t),
+            faulty(self.faults, k + 2, FaultKind::Sensor, t),
+            faulty(self.faults, k + 2, FaultKind::Stop, t),
+        );
+        // R_{i−1} measures the bearing of R_i (expected at −σπ/2) and sends α with its applied
+        // command of this period.
+        let target = RelativeTarget {
+            position: me.pose.position(),
+            radius: self.radii[k + 1],
+            expected_bearing: -sigma * FRAC_PI_2,
+        };
+        let (dev, rng) = &mut l.to_follower;
+        if let Some(seen) = dev
+            .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
+            .filter(|_| !link_silent)
+        {
+            let message = PredecessorMessage {
+                v: pred.command.v,
+                omega: pred.command.omega,
+                alpha: alpha_from_bearing(seen.bearing),
+            };
+            l.link.0.send(message, &mut l.link.1);
+        }
+        // A held message older than STALE_MESSAGE describes a predecessor that may have stopped
+        // long ago: following it would run away, so it counts as no message. (Age 0, a message
+        // of this period, is fresh for any dt: 0 · dt = 0; without the conversion.)
+        let fresh = |age: Option<u64>| age.is_some_and(|a| a == 0 || a as f64 * dt <= STALE_MESSAGE);
+        let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
+        let target = RelativeTarget {
+            position: pred.pose.position(),
+            radius: self.radii[k],
+            expected_bearing: sigma * FRAC_PI_2,
+        };
+        let (dev, rng) = &mut l.to_predecessor;
+        let measurement = dev
+            .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
+            .filter(|_| !blind);
+        // Fallback without a measurement or a message: stop (bounded, and never runs away).
+        let command = match (measurement, message) {
+            (Some(m), Some(msg)) => law.command(m, msg),
+            _ => Command::STOP,
+        };
+        if stopped {
+            Command::STOP
+        } else {
+            limited(self.drive, me.command, command, dt, self.metrics, saturated)
+        }
+    }
+}
+
+/// [`FollowerSensing::command`] of a follower whose link is ideal (`ideal_followers`), from
+/// its link's geometry `truth` and its predecessor's applied `command`, with its ground-truth
+/// errors: the same command and errors, bit for bit, without the devices, the link and the
+/// limits, which change nothing there:
+///
+/// - each relative device is noiseless and sampled every period, so it returns the truth
+///   wherever it sees the target ([`RelativeDevice::measure_truth`]); and it always does: its
+///   range is unlimited (`range > ∞` is false, NaN included), and the bearing is
+///   `wrap_angle(θ − φ)` with `θ` an `atan2` (within [−π, π], or NaN) and `φ` finite (the poses
+///   are checked at the start and every pose a move stores has passed [`all_finite`]), so it is
+///   within (−π, π] or NaN, never beyond the half field of view `fov/2 ≥ π`;
+/// - the link has no latency and no loss: the message is received in the period it is sent, at
+///   age 0 (fresh), and nothing else reads the link (so it is not kept up to date: a formation
+///   is ideal or not for its whole run, and only [`FollowerSensing::command`] reads it);
+/// - no faults (no silent link, blind sensor or stopped follower) and no wheel limits
+///   (`limited` returns the command as it is).
+///
+/// The law's errors are the ground truth's but for `γ`: the same measurement (the truth), with
+/// the `α` of the message rather than the true one.
 #[inline]
-fn follower_truth(
-    law: &FollowerLaw,
-    truth: &LinkTruth,
-    k: usize,
-    t: f64,
-    metrics: &mut MetricsAccumulator,
-) -> ErrorRow {
-    let e = FormationErrors::new(law.spacing, law.side, truth.to_predecessor, truth.alpha);
-    metrics.add_follower(k, t, e.d_err, e.beta_err, e.gamma);
-    ErrorRow::of_follower(e)
+fn ideal_command(law: &FollowerLaw, truth: &LinkTruth, predecessor: Command) -> (Command, FormationErrors) {
+    let message = PredecessorMessage {
+        v: predecessor.v,
+        omega: predecessor.omega,
+        alpha: alpha_from_bearing(truth.to_follower.bearing),
+    };
+    let seen = law.errors(truth.to_predecessor, message);
+    let e = FormationErrors { gamma: relative_heading(truth.alpha, truth.to_predecessor.bearing), ..seen };
+    (law.command_from(seen, message), e)
 }
 
 /// Slack on the Lipschitz bound of [`Formation::wall_clearances`], length unit: far above the
