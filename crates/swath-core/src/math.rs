@@ -33,7 +33,7 @@ impl Vec2 {
     /// Euclidean length.
     #[inline]
     pub fn norm(self) -> f64 {
-        libm::hypot(self.x, self.y)
+        hypot(self.x, self.y)
     }
 
     /// Dot product.
@@ -287,6 +287,41 @@ fn wrap_far_angle(angle: f64) -> f64 {
     a
 }
 
+/// `libm::hypot(x, y)`, bit for bit, its usual case with fewer tests. libm (0.2, `hypot.rs`,
+/// from musl's `hypot.c`) orders `|x| ≥ |y|`, returns early for an infinite or NaN part, a zero
+/// `y` or exponents more than 64 apart, scales parts beyond `2^±(450…510)` by `2^∓700`, and
+/// returns `z · √(ly + lx + hy + hx)` from the exact squares `(h, l)` of the parts (`z` = 1
+/// unscaled). Where both biased exponents are within `0x23d..=0x5fd` and at most 64 apart,
+/// none of the early returns or scalings applies (`ey ≥ 0x23d` makes `y` nonzero and
+/// finite, `ex ≤ 0x5fd` makes `x` finite), so libm computes the same squares and sum, and
+/// multiplies by 1, which is exact: the same bits without the other tests. Every other case
+/// goes to libm; the test `inlined_hypot_matches_libm` checks both against it. Always inlined:
+/// `Vec2::norm` is inlined across crates, and this, left to LLVM, was not (W3 +3 %).
+#[inline(always)]
+fn hypot(x: f64, y: f64) -> f64 {
+    // 2²⁷ + 1: splits a double into two halves whose products are exact.
+    const SPLIT: f64 = 134217728. + 1.;
+    let sq = |x: f64| {
+        let xc = x * SPLIT;
+        let xh = x - xc + xc;
+        let xl = x - xh;
+        let hi = x * x;
+        let lo = xh * xh - hi + 2. * xh * xl + xl * xl;
+        (hi, lo)
+    };
+    let (mut ux, mut uy) = (x.to_bits() & (u64::MAX >> 1), y.to_bits() & (u64::MAX >> 1));
+    if ux < uy {
+        core::mem::swap(&mut ux, &mut uy);
+    }
+    let (ex, ey) = (ux >> 52, uy >> 52);
+    if ey >= 0x23d && ex <= 0x5fd && ex - ey <= 64 {
+        let (hx, lx) = sq(f64::from_bits(ux));
+        let (hy, ly) = sq(f64::from_bits(uy));
+        return libm::sqrt(ly + lx + hy + hx);
+    }
+    libm::hypot(x, y)
+}
+
 /// `libm::sincos(x)`, bit for bit, with its usual case inlined: for `2⁻²⁷√2 ≤ |x| ≲ π/4`
 /// (the high word of `|x|` in `0x3e46a09e..=0x3fe921fb`, the headings of a formation that
 /// does not turn far) libm's `sincos` returns `(k_sin(x, 0, 0), k_cos(x, 0))` with no argument
@@ -480,6 +515,45 @@ mod tests {
             let x = f64::from_bits(lo + state % (hi - lo));
             check(x);
             check(-x);
+        }
+    }
+
+    /// The inlined `hypot` gives libm's bits: parts at random over all their bits (every
+    /// exponent alike) and over the usual range, either side of the cut-offs (exponents 0x23d
+    /// and 0x5fd, 64 apart), equal parts, zeros, subnormals, infinities and NaN, in every order
+    /// and sign.
+    #[test]
+    fn inlined_hypot_matches_libm() {
+        let check = |x: f64, y: f64| {
+            for (a, b) in [(x, y), (y, x), (-x, y), (x, -y), (-y, -x)] {
+                let (h, e) = (hypot(a, b), libm::hypot(a, b));
+                assert!(h.to_bits() == e.to_bits() || (h.is_nan() && e.is_nan()), "hypot({a:e}, {b:e})");
+            }
+        };
+        let exponent = |e: u64, mantissa: u64| f64::from_bits(e << 52 | mantissa);
+        let specials = [0.0, 5e-324, 1e-310, 1.0, 3.0, f64::MAX, f64::INFINITY, f64::NAN];
+        let cuts =
+            [0x23c_u64, 0x23d, 0x23e, 0x3ff, 0x5fc, 0x5fd, 0x5fe].map(|e| exponent(e, 0x8_0000_0000_0001));
+        for &a in specials.iter().chain(&cuts) {
+            for &b in specials.iter().chain(&cuts) {
+                check(a, b);
+            }
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..300_000 {
+            let (a, b) = (next(), next());
+            // Any bits; then the usual range; then exponents at and about 64 apart.
+            check(f64::from_bits(a), f64::from_bits(b));
+            let (ea, m) = (0x23d + a % (0x5fd - 0x23d + 1), a & ((1 << 52) - 1));
+            check(exponent(ea, m), exponent(0x23d + b % (0x5fd - 0x23d + 1), b & ((1 << 52) - 1)));
+            let eb = (ea + 62 + b % 5).min(0x7fe);
+            check(exponent(ea, m), exponent(eb, b & ((1 << 52) - 1)));
         }
     }
 
