@@ -127,7 +127,7 @@ impl Rotation {
     #[inline]
     pub fn new(angle: f64) -> Self {
         // One argument reduction for both; the same bits as `sin` and `cos` apart.
-        let (sin, cos) = sincos(angle);
+        let (sin, cos) = libm::sincos(angle);
         Rotation { sin, cos }
     }
 
@@ -329,6 +329,8 @@ fn hypot(x: f64, y: f64) -> f64 {
 /// operations in the same order (Rust does not contract them into fused multiply-adds), so the
 /// same bits. Every other argument goes to libm. A call costs about ten instructions more
 /// than the kernels; the test `inlined_kernels_match_libm` checks the cases against libm.
+/// Used for the move ([`arc_step`]); a ray's direction ([`Rotation::new`]) keeps libm's call,
+/// its angles are mostly beyond π/4 (there the test before the call only adds: W2 +0.6 %).
 #[inline]
 fn sincos(x: f64) -> (f64, f64) {
     let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
@@ -398,7 +400,8 @@ fn kernel_cos(x: f64) -> f64 {
 /// `x += v/ω (sin(φ+ωdt) − sin φ)`, `y −= v/ω (cos(φ+ωdt) − cos φ)`, written without the
 /// cancellation near ω = 0: with `h = ωdt/2`, the chord has length `v·dt·sinc(h)` and points along
 /// `φ + h`, which is the same arc and tends to the straight line continuously.
-#[inline]
+// Always inlined: with the kernels inlined into it LLVM left it out of line (W3 +5 %).
+#[inline(always)]
 pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
     let h = 0.5 * omega * dt;
     let sinc = if libm::fabs(h) < 1e-4 {
@@ -408,7 +411,9 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         sin(h) / h
     };
     let chord = v * dt * sinc;
-    let dir = Vec2::from_angle(pose.phi + h);
+    // `Vec2::from_angle`, by the inlined `sincos`: headings stay within its usual case.
+    let (s, c) = sincos(pose.phi + h);
+    let dir = Vec2::new(c, s);
     Pose::new(pose.x + chord * dir.x, pose.y + chord * dir.y, wrap_angle(pose.phi + omega * dt))
 }
 

@@ -1046,8 +1046,7 @@ impl FollowerSensing<'_> {
     /// predecessor's bearing of it and its message through the link, the follower's own
     /// measurement, the law, the faults and the wheel limits (a saturation flagged in
     /// `saturated`).
-    // Not inlined: its one call in `Formation::follow` stays small beside the ideal way.
-    #[inline(never)]
+    #[inline]
     fn command(
         &mut self,
         k: usize,
