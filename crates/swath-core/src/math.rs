@@ -80,7 +80,7 @@ impl Vec2 {
         if !ordinary {
             return (libm::atan2(y, x), libm::atan2(-y, -x));
         }
-        let z = libm::atan(libm::fabs(y / x));
+        let z = atan(libm::fabs(y / x));
         // 2·sign(x) + sign(y), as `atan2` numbers the quadrants; the opposite is `m ^ 3`.
         let m = u32::from(y.is_sign_negative()) | (u32::from(x.is_sign_negative()) << 1);
         let pick = |m: u32| match m {
@@ -352,6 +352,82 @@ fn sin(x: f64) -> f64 {
     libm::sin(x)
 }
 
+/// `libm::atan(x)`, bit for bit: libm's code (0.2, `atan.rs`, from FreeBSD's `s_atan.c`)
+/// inlined, the same floating-point operations in the same order, with its tables' entries
+/// picked by a `match` instead of an index (no bounds check) and without its `force_eval`s
+/// (they only raise floating-point flags). A call costs about ten instructions more; the test
+/// `inlined_kernels_match_libm` checks it against libm.
+#[inline]
+fn atan(x: f64) -> f64 {
+    const AT: [f64; 11] = [
+        3.33333333333329318027e-01,  // 0x3FD55555, 0x5555550D
+        -1.99999999998764832476e-01, // 0xBFC99999, 0x9998EBC4
+        1.42857142725034663711e-01,  // 0x3FC24924, 0x920083FF
+        -1.11111104054623557880e-01, // 0xBFBC71C6, 0xFE231671
+        9.09088713343650656196e-02,  // 0x3FB745CD, 0xC54C206E
+        -7.69187620504482999495e-02, // 0xBFB3B0F2, 0xAF749A6D
+        6.66107313738753120669e-02,  // 0x3FB10D66, 0xA0D03D51
+        -5.83357013379057348645e-02, // 0xBFADDE2D, 0x52DEFD9A
+        4.97687799461593236017e-02,  // 0x3FA97B4B, 0x24760DEB
+        -3.65315727442169155270e-02, // 0xBFA2B444, 0x2C6A6C2F
+        1.62858201153657823623e-02,  // 0x3F90AD3A, 0xE322DA11
+    ];
+    // (atan(c) high part, low part) for c = 0.5, 1, 1.5, ∞.
+    const ATAN_HALF: (f64, f64) = (4.63647609000806093515e-01, 2.26987774529616870924e-17);
+    const ATAN_ONE: (f64, f64) = (7.85398163397448278999e-01, 3.06161699786838301793e-17);
+    const ATAN_THREE_HALVES: (f64, f64) = (9.82793723247329054082e-01, 1.39033110312309984516e-17);
+    const ATAN_INF: (f64, f64) = (1.57079632679489655800e+00, 6.12323399573676603587e-17);
+    let mut x = x;
+    let mut ix = (x.to_bits() >> 32) as u32;
+    let sign = ix >> 31;
+    ix &= 0x7fff_ffff;
+    if ix >= 0x4410_0000 {
+        // |x| ≥ 2⁶⁶ or NaN.
+        if x.is_nan() {
+            return x;
+        }
+        let z = ATAN_INF.0 + f64::from_bits(0x0380_0000);
+        return if sign != 0 { -z } else { z };
+    }
+    let table = if ix < 0x3fdc_0000 {
+        // |x| < 0.4375
+        if ix < 0x3e40_0000 {
+            // |x| < 2⁻²⁷
+            return x;
+        }
+        None
+    } else {
+        x = libm::fabs(x);
+        if ix < 0x3ff3_0000 {
+            // |x| < 1.1875
+            if ix < 0x3fe6_0000 {
+                // 7/16 ≤ |x| < 11/16
+                x = (2. * x - 1.) / (2. + x);
+                Some(ATAN_HALF)
+            } else {
+                // 11/16 ≤ |x| < 19/16
+                x = (x - 1.) / (x + 1.);
+                Some(ATAN_ONE)
+            }
+        } else if ix < 0x4003_8000 {
+            // |x| < 2.4375
+            x = (x - 1.5) / (1. + 1.5 * x);
+            Some(ATAN_THREE_HALVES)
+        } else {
+            // 2.4375 ≤ |x| < 2⁶⁶
+            x = -1. / x;
+            Some(ATAN_INF)
+        }
+    };
+    let z = x * x;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    let Some((hi, lo)) = table else { return x - x * (s1 + s2) };
+    let z = hi - (x * (s1 + s2) - lo - x);
+    if sign != 0 { -z } else { z }
+}
+
 // The two kernels below are libm's (0.2, `k_sin.rs` and `k_cos.rs`), from FreeBSD's
 // `k_sin.c` and `k_cos.c`:
 //
@@ -463,9 +539,10 @@ mod tests {
         }
     }
 
-    /// The inlined `sincos` and `sin` give libm's bits: every argument of the kernels' range
-    /// on a fine grid and at random (by the bits: every binade alike), their edges and either
-    /// side of them, and arguments outside (tiny, subnormal, zeros, large, non-finite).
+    /// The inlined `sincos`, `sin` and `atan` give libm's bits: every argument of the kernels'
+    /// range on a fine grid and at random (by the bits: every binade alike), atan's ranges on
+    /// a logarithmic grid and any finite double at random, every cut-off and either side of
+    /// it, and arguments outside (tiny, subnormal, zeros, large, non-finite).
     #[test]
     fn inlined_kernels_match_libm() {
         let check = |x: f64| {
@@ -475,9 +552,23 @@ mod tests {
             assert!(c.to_bits() == ec.to_bits() || (c.is_nan() && ec.is_nan()), "cos part {x:e}");
             let (s, es) = (sin(x), libm::sin(x));
             assert!(s.to_bits() == es.to_bits() || (s.is_nan() && es.is_nan()), "sin {x:e}");
+            let (a, ea) = (atan(x), libm::atan(x));
+            assert!(a.to_bits() == ea.to_bits() || (a.is_nan() && ea.is_nan()), "atan {x:e}");
         };
-        let edges =
-            [0x3e46_a09e_u64, 0x3e50_0000, 0x3fe9_21fb, 0x3fe9_21fc].map(|hi| f64::from_bits(hi << 32));
+        // The kernels' cut-offs, then atan's.
+        let edges = [
+            0x3e46_a09e_u64,
+            0x3e50_0000,
+            0x3fe9_21fb,
+            0x3fe9_21fc,
+            0x3e40_0000,
+            0x3fdc_0000,
+            0x3fe6_0000,
+            0x3ff3_0000,
+            0x4003_8000,
+            0x4410_0000,
+        ]
+        .map(|hi| f64::from_bits(hi << 32));
         let specials = [
             0.0,
             5e-324,
@@ -509,6 +600,8 @@ mod tests {
         }
         for k in 0..=400_000 {
             check(-1.0 + f64::from(k) / 200_000.0);
+            // atan's ranges up to 2⁶⁶ and beyond, on a logarithmic grid.
+            check(libm::exp2(-30.0 + f64::from(k) * (100.0 / 400_000.0)));
         }
         // A xorshift over the bits between the tiny cut and π/4, and a little beyond.
         let (lo, hi) = (f64::from_bits(0x3e46_a09e_u64 << 32).to_bits(), 0.9f64.to_bits());
@@ -518,6 +611,10 @@ mod tests {
             state ^= state >> 7;
             state ^= state << 17;
             let x = f64::from_bits(lo + state % (hi - lo));
+            check(x);
+            check(-x);
+            // Any finite positive double, for atan's every range.
+            let x = f64::from_bits(state % f64::MAX.to_bits());
             check(x);
             check(-x);
         }
