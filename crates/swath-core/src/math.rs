@@ -359,24 +359,26 @@ fn sin(x: f64) -> f64 {
 /// `inlined_kernels_match_libm` checks it against libm.
 #[inline]
 fn atan(x: f64) -> f64 {
+    // libm's coefficients and tables, by their bits (as its comments give them).
     const AT: [f64; 11] = [
-        3.33333333333329318027e-01,  // 0x3FD55555, 0x5555550D
-        -1.99999999998764832476e-01, // 0xBFC99999, 0x9998EBC4
-        1.42857142725034663711e-01,  // 0x3FC24924, 0x920083FF
-        -1.11111104054623557880e-01, // 0xBFBC71C6, 0xFE231671
-        9.09088713343650656196e-02,  // 0x3FB745CD, 0xC54C206E
-        -7.69187620504482999495e-02, // 0xBFB3B0F2, 0xAF749A6D
-        6.66107313738753120669e-02,  // 0x3FB10D66, 0xA0D03D51
-        -5.83357013379057348645e-02, // 0xBFADDE2D, 0x52DEFD9A
-        4.97687799461593236017e-02,  // 0x3FA97B4B, 0x24760DEB
-        -3.65315727442169155270e-02, // 0xBFA2B444, 0x2C6A6C2F
-        1.62858201153657823623e-02,  // 0x3F90AD3A, 0xE322DA11
+        f64::from_bits(0x3fd55555_5555550d),
+        f64::from_bits(0xbfc99999_9998ebc4),
+        f64::from_bits(0x3fc24924_920083ff),
+        f64::from_bits(0xbfbc71c6_fe231671),
+        f64::from_bits(0x3fb745cd_c54c206e),
+        f64::from_bits(0xbfb3b0f2_af749a6d),
+        f64::from_bits(0x3fb10d66_a0d03d51),
+        f64::from_bits(0xbfadde2d_52defd9a),
+        f64::from_bits(0x3fa97b4b_24760deb),
+        f64::from_bits(0xbfa2b444_2c6a6c2f),
+        f64::from_bits(0x3f90ad3a_e322da11),
     ];
     // (atan(c) high part, low part) for c = 0.5, 1, 1.5, ∞.
-    const ATAN_HALF: (f64, f64) = (4.63647609000806093515e-01, 2.26987774529616870924e-17);
-    const ATAN_ONE: (f64, f64) = (7.85398163397448278999e-01, 3.06161699786838301793e-17);
-    const ATAN_THREE_HALVES: (f64, f64) = (9.82793723247329054082e-01, 1.39033110312309984516e-17);
-    const ATAN_INF: (f64, f64) = (1.57079632679489655800e+00, 6.12323399573676603587e-17);
+    const ATAN_HALF: (f64, f64) = (f64::from_bits(0x3fddac67_0561bb4f), f64::from_bits(0x3c7a2b7f_222f65e2));
+    const ATAN_ONE: (f64, f64) = (f64::from_bits(0x3fe921fb_54442d18), f64::from_bits(0x3c81a626_33145c07));
+    const ATAN_THREE_HALVES: (f64, f64) =
+        (f64::from_bits(0x3fef730b_d281f69b), f64::from_bits(0x3c700788_7af0cbbd));
+    const ATAN_INF: (f64, f64) = (f64::from_bits(0x3ff921fb_54442d18), f64::from_bits(0x3c91a626_33145c07));
     let mut x = x;
     let mut ix = (x.to_bits() >> 32) as u32;
     let sign = ix >> 31;
@@ -439,12 +441,13 @@ fn atan(x: f64) -> f64 {
 /// libm's `k_sin(x, 0.0, 0)`: sin(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0.
 #[inline]
 fn kernel_sin(x: f64) -> f64 {
-    const S1: f64 = -1.66666666666666324348e-01; // 0xBFC55555, 0x55555549
-    const S2: f64 = 8.33333333332248946124e-03; // 0x3F811111, 0x1110F8A6
-    const S3: f64 = -1.98412698298579493134e-04; // 0xBF2A01A0, 0x19C161D5
-    const S4: f64 = 2.75573137070700676789e-06; // 0x3EC71DE3, 0x57B1FE7D
-    const S5: f64 = -2.50507602534068634195e-08; // 0xBE5AE5E6, 0x8A2B9CEB
-    const S6: f64 = 1.58969099521155010221e-10; // 0x3DE5D93A, 0x5ACFD57C
+    // libm's coefficients, by their bits (as its comments give them).
+    const S1: f64 = f64::from_bits(0xbfc55555_55555549);
+    const S2: f64 = f64::from_bits(0x3f811111_1110f8a6);
+    const S3: f64 = f64::from_bits(0xbf2a01a0_19c161d5);
+    const S4: f64 = f64::from_bits(0x3ec71de3_57b1fe7d);
+    const S5: f64 = f64::from_bits(0xbe5ae5e6_8a2b9ceb);
+    const S6: f64 = f64::from_bits(0x3de5d93a_5acfd57c);
     let z = x * x;
     let w = z * z;
     let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
@@ -456,12 +459,13 @@ fn kernel_sin(x: f64) -> f64 {
 /// in the last line as libm computes it: `x · 0` is a signed zero).
 #[inline]
 fn kernel_cos(x: f64) -> f64 {
-    const C1: f64 = 4.16666666666666019037e-02; // 0x3FA55555, 0x5555554C
-    const C2: f64 = -1.38888888888741095749e-03; // 0xBF56C16C, 0x16C15177
-    const C3: f64 = 2.48015872894767294178e-05; // 0x3EFA01A0, 0x19CB1590
-    const C4: f64 = -2.75573143513906633035e-07; // 0xBE927E4F, 0x809C52AD
-    const C5: f64 = 2.08757232129817482790e-09; // 0x3E21EE9E, 0xBDB4B1C4
-    const C6: f64 = -1.13596475577881948265e-11; // 0xBDA8FAE9, 0xBE8838D4
+    // libm's coefficients, by their bits (as its comments give them).
+    const C1: f64 = f64::from_bits(0x3fa55555_5555554c);
+    const C2: f64 = f64::from_bits(0xbf56c16c_16c15177);
+    const C3: f64 = f64::from_bits(0x3efa01a0_19cb1590);
+    const C4: f64 = f64::from_bits(0xbe927e4f_809c52ad);
+    const C5: f64 = f64::from_bits(0x3e21ee9e_bdb4b1c4);
+    const C6: f64 = f64::from_bits(0xbda8fae9_be8838d4);
     let y = 0.0;
     let z = x * x;
     let w = z * z;

@@ -1599,7 +1599,7 @@ mod tests {
     #[test]
     fn ideal_followers_match_the_general_loop() {
         use swath_core::follower::Side;
-        let offsets = vec![Pose::new(1.5, 2.5, 3.0), Pose::new(-2.0, 3.9, -3.1), Pose::new(0.5, -1.0, 3.14)];
+        let offsets = vec![Pose::new(1.5, 2.5, 3.0), Pose::new(-2.0, 3.9, -3.1), Pose::new(0.5, -1.0, 3.1)];
         for (k, side, wide) in [
             (0, Side::Right, false),
             (1, Side::Right, false),
