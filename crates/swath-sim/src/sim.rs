@@ -765,9 +765,15 @@ impl Formation {
         for (i, row) in rows.iter_mut().enumerate() {
             let from = *row;
             let mut next = integration.step(from.pose, from.command.v, from.command.omega, dt);
-            // The command and the pose it leads to checked by one test (the step is a pure
-            // function, so taking it first changes nothing); which one went bad, only then.
-            if !all_finite([from.command.v, from.command.omega, next.x, next.y, next.phi]) {
+            // The command and the pose it leads to checked by one test of the pose (the step
+            // is a pure function, so taking it first changes nothing; which one went bad, only
+            // then). A command or pose that is not finite leads to a pose that is not: `φ + ω·dt`
+            // is ±∞ or NaN for such an `ω` or `φ` (and `wrap_angle` returns it as it is), and
+            // for a finite `ω` and `φ` the chord's factor `sinc` and its direction are finite,
+            // so `x + v·dt·sinc·cos(…)` is ±∞ or NaN for such a `v` or `x` (`∞·0` is NaN), and
+            // so is `y`; Euler's step likewise, with `cos φ` and `sin φ`
+            // (`non_finite_commands_give_non_finite_poses` checks every case).
+            if !all_finite([next.x, next.y, next.phi]) {
                 let quantity = if from.command.is_finite() { "pose" } else { "command" };
                 return Err(SimError::NonFinite { robot: offset + i + 1, quantity, t });
             }
@@ -1428,6 +1434,43 @@ mod tests {
                     blocks(&wall, from, to, radius, clearance),
                     blocks_with_length(&wall, from, to, radius, clearance)
                 );
+            }
+        }
+    }
+
+    /// The move's finiteness test sees only the next pose: it fails exactly where the command
+    /// or the pose is not finite as well, for both integrations, every kind of speed, turn
+    /// rate, pose component and period.
+    #[test]
+    fn non_finite_commands_give_non_finite_poses() {
+        use crate::motion::Integration;
+        let kinds =
+            [0.0, -0.0, 1.5, -0.02, 1e-300, 3e300, -f64::MAX, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        let poses = [(0.0, 0.0, 0.0), (1e3, -2.0, 3.1), (1e308, 1.0, -0.2), (0.0, 0.0, 1e300)];
+        for integration in [Integration::Exact, Integration::Euler] {
+            for dt in [0.01, 0.0, 1e-310, 1e10] {
+                for &(x, y, phi) in &poses {
+                    for bad in [None, Some(0), Some(1), Some(2)] {
+                        for v in kinds {
+                            for omega in kinds {
+                                let mut pose = [x, y, phi];
+                                if let Some(k) = bad {
+                                    pose[k] = f64::NAN;
+                                }
+                                let from = Pose::new(pose[0], pose[1], pose[2]);
+                                let next = integration.step(from, v, omega, dt);
+                                let every = all_finite([
+                                    v, omega, from.x, from.y, from.phi, next.x, next.y, next.phi,
+                                ]);
+                                assert_eq!(
+                                    all_finite([next.x, next.y, next.phi]),
+                                    every,
+                                    "{integration:?} dt {dt:e} from {from:?} v {v:e} ω {omega:e}: {next:?}"
+                                );
+                            }
+                        }
+                    }
+                }
             }
         }
     }
