@@ -33,7 +33,7 @@ impl Vec2 {
     /// Euclidean length.
     #[inline]
     pub fn norm(self) -> f64 {
-        libm::hypot(self.x, self.y)
+        hypot(self.x, self.y)
     }
 
     /// Dot product.
@@ -80,7 +80,7 @@ impl Vec2 {
         if !ordinary {
             return (libm::atan2(y, x), libm::atan2(-y, -x));
         }
-        let z = libm::atan(libm::fabs(y / x));
+        let z = atan(libm::fabs(y / x));
         // 2·sign(x) + sign(y), as `atan2` numbers the quadrants; the opposite is `m ^ 3`.
         let m = u32::from(y.is_sign_negative()) | (u32::from(x.is_sign_negative()) << 1);
         let pick = |m: u32| match m {
@@ -287,28 +287,220 @@ fn wrap_far_angle(angle: f64) -> f64 {
     a
 }
 
+/// `libm::hypot(x, y)`, bit for bit, its usual case with fewer tests. libm (0.2, `hypot.rs`,
+/// from musl's `hypot.c`) orders `|x| ≥ |y|`, returns early for an infinite or NaN part, a zero
+/// `y` or exponents more than 64 apart, scales parts beyond `2^±(450…510)` by `2^∓700`, and
+/// returns `z · √(ly + lx + hy + hx)` from the exact squares `(h, l)` of the parts (`z` = 1
+/// unscaled). Where both biased exponents are within `0x23d..=0x5fd` and at most 64 apart,
+/// none of the early returns or scalings applies (`ey ≥ 0x23d` makes `y` nonzero and
+/// finite, `ex ≤ 0x5fd` makes `x` finite), so libm computes the same squares and sum, and
+/// multiplies by 1, which is exact: the same bits without the other tests. Every other case
+/// goes to libm; the test `inlined_hypot_matches_libm` checks both against it. Always inlined:
+/// `Vec2::norm` is inlined across crates, and this, left to LLVM, was not (W3 +3 %).
+#[inline(always)]
+fn hypot(x: f64, y: f64) -> f64 {
+    // 2²⁷ + 1: splits a double into two halves whose products are exact.
+    const SPLIT: f64 = 134217728. + 1.;
+    let sq = |x: f64| {
+        let xc = x * SPLIT;
+        let xh = x - xc + xc;
+        let xl = x - xh;
+        let hi = x * x;
+        let lo = xh * xh - hi + 2. * xh * xl + xl * xl;
+        (hi, lo)
+    };
+    let (mut ux, mut uy) = (x.to_bits() & (u64::MAX >> 1), y.to_bits() & (u64::MAX >> 1));
+    if ux < uy {
+        core::mem::swap(&mut ux, &mut uy);
+    }
+    let (ex, ey) = (ux >> 52, uy >> 52);
+    if ey >= 0x23d && ex <= 0x5fd && ex - ey <= 64 {
+        let (hx, lx) = sq(f64::from_bits(ux));
+        let (hy, ly) = sq(f64::from_bits(uy));
+        return libm::sqrt(ly + lx + hy + hx);
+    }
+    libm::hypot(x, y)
+}
+
+/// `libm::sincos(x)`, bit for bit, with its usual case inlined: for `2⁻²⁷√2 ≤ |x| ≲ π/4`
+/// (the high word of `|x|` in `0x3e46a09e..=0x3fe921fb`, the headings of a formation that
+/// does not turn far) libm's `sincos` returns `(k_sin(x, 0, 0), k_cos(x, 0))` with no argument
+/// reduction, and [`kernel_sin`] and [`kernel_cos`] are those kernels, the same floating-point
+/// operations in the same order (Rust does not contract them into fused multiply-adds), so the
+/// same bits. Every other argument goes to libm. A call costs about ten instructions more
+/// than the kernels; the test `inlined_kernels_match_libm` checks the cases against libm.
+/// Used for the move ([`arc_step`]); a ray's direction ([`Rotation::new`]) keeps libm's call,
+/// its angles are mostly beyond π/4 (there the test before the call only adds: W2 +0.6 %).
+#[inline]
+fn sincos(x: f64) -> (f64, f64) {
+    let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
+    if (0x3e46_a09e..=0x3fe9_21fb).contains(&ix) {
+        return (kernel_sin(x), kernel_cos(x));
+    }
+    libm::sincos(x)
+}
+
+/// `libm::sin(x)`, bit for bit, with its usual case inlined: for `2⁻²⁶ ≤ |x| ≲ π/4` (the high
+/// word of `|x|` in `0x3e500000..=0x3fe921fb`) libm's `sin` is `k_sin(x, 0, 0)`, which
+/// [`kernel_sin`] is ([`sincos`] says why the bits are the same).
+#[inline]
+fn sin(x: f64) -> f64 {
+    let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
+    if (0x3e50_0000..=0x3fe9_21fb).contains(&ix) {
+        return kernel_sin(x);
+    }
+    libm::sin(x)
+}
+
+/// `libm::atan(x)`, bit for bit: libm's code (0.2, `atan.rs`, from FreeBSD's `s_atan.c`)
+/// inlined, the same floating-point operations in the same order, with its tables' entries
+/// picked by a `match` instead of an index (no bounds check) and without its `force_eval`s
+/// (they only raise floating-point flags). A call costs about ten instructions more; the test
+/// `inlined_kernels_match_libm` checks it against libm.
+#[inline]
+fn atan(x: f64) -> f64 {
+    // libm's coefficients and tables, by their bits (as its comments give them).
+    const AT: [f64; 11] = [
+        f64::from_bits(0x3fd55555_5555550d),
+        f64::from_bits(0xbfc99999_9998ebc4),
+        f64::from_bits(0x3fc24924_920083ff),
+        f64::from_bits(0xbfbc71c6_fe231671),
+        f64::from_bits(0x3fb745cd_c54c206e),
+        f64::from_bits(0xbfb3b0f2_af749a6d),
+        f64::from_bits(0x3fb10d66_a0d03d51),
+        f64::from_bits(0xbfadde2d_52defd9a),
+        f64::from_bits(0x3fa97b4b_24760deb),
+        f64::from_bits(0xbfa2b444_2c6a6c2f),
+        f64::from_bits(0x3f90ad3a_e322da11),
+    ];
+    // (atan(c) high part, low part) for c = 0.5, 1, 1.5, ∞.
+    const ATAN_HALF: (f64, f64) = (f64::from_bits(0x3fddac67_0561bb4f), f64::from_bits(0x3c7a2b7f_222f65e2));
+    const ATAN_ONE: (f64, f64) = (f64::from_bits(0x3fe921fb_54442d18), f64::from_bits(0x3c81a626_33145c07));
+    const ATAN_THREE_HALVES: (f64, f64) =
+        (f64::from_bits(0x3fef730b_d281f69b), f64::from_bits(0x3c700788_7af0cbbd));
+    const ATAN_INF: (f64, f64) = (f64::from_bits(0x3ff921fb_54442d18), f64::from_bits(0x3c91a626_33145c07));
+    let mut x = x;
+    let mut ix = (x.to_bits() >> 32) as u32;
+    let sign = ix >> 31;
+    ix &= 0x7fff_ffff;
+    if ix >= 0x4410_0000 {
+        // |x| ≥ 2⁶⁶ or NaN.
+        if x.is_nan() {
+            return x;
+        }
+        let z = ATAN_INF.0 + f64::from_bits(0x0380_0000);
+        return if sign != 0 { -z } else { z };
+    }
+    let table = if ix < 0x3fdc_0000 {
+        // |x| < 0.4375
+        if ix < 0x3e40_0000 {
+            // |x| < 2⁻²⁷
+            return x;
+        }
+        None
+    } else {
+        x = libm::fabs(x);
+        if ix < 0x3ff3_0000 {
+            // |x| < 1.1875
+            if ix < 0x3fe6_0000 {
+                // 7/16 ≤ |x| < 11/16
+                x = (2. * x - 1.) / (2. + x);
+                Some(ATAN_HALF)
+            } else {
+                // 11/16 ≤ |x| < 19/16
+                x = (x - 1.) / (x + 1.);
+                Some(ATAN_ONE)
+            }
+        } else if ix < 0x4003_8000 {
+            // |x| < 2.4375
+            x = (x - 1.5) / (1. + 1.5 * x);
+            Some(ATAN_THREE_HALVES)
+        } else {
+            // 2.4375 ≤ |x| < 2⁶⁶
+            x = -1. / x;
+            Some(ATAN_INF)
+        }
+    };
+    let z = x * x;
+    let w = z * z;
+    let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+    let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+    let Some((hi, lo)) = table else { return x - x * (s1 + s2) };
+    let z = hi - (x * (s1 + s2) - lo - x);
+    if sign != 0 { -z } else { z }
+}
+
+// The two kernels below are libm's (0.2, `k_sin.rs` and `k_cos.rs`), from FreeBSD's
+// `k_sin.c` and `k_cos.c`:
+//
+//   Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+//   Developed at SunPro, a Sun Microsystems, Inc. business.
+//   Permission to use, copy, modify, and distribute this software is freely granted,
+//   provided that this notice is preserved.
+
+/// libm's `k_sin(x, 0.0, 0)`: sin(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0.
+#[inline]
+fn kernel_sin(x: f64) -> f64 {
+    // libm's coefficients, by their bits (as its comments give them).
+    const S1: f64 = f64::from_bits(0xbfc55555_55555549);
+    const S2: f64 = f64::from_bits(0x3f811111_1110f8a6);
+    const S3: f64 = f64::from_bits(0xbf2a01a0_19c161d5);
+    const S4: f64 = f64::from_bits(0x3ec71de3_57b1fe7d);
+    const S5: f64 = f64::from_bits(0xbe5ae5e6_8a2b9ceb);
+    const S6: f64 = f64::from_bits(0x3de5d93a_5acfd57c);
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * x;
+    x + v * (S1 + z * r)
+}
+
+/// libm's `k_cos(x, 0.0)`: cos(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0 (kept
+/// in the last line as libm computes it: `x · 0` is a signed zero).
+#[inline]
+fn kernel_cos(x: f64) -> f64 {
+    // libm's coefficients, by their bits (as its comments give them).
+    const C1: f64 = f64::from_bits(0x3fa55555_5555554c);
+    const C2: f64 = f64::from_bits(0xbf56c16c_16c15177);
+    const C3: f64 = f64::from_bits(0x3efa01a0_19cb1590);
+    const C4: f64 = f64::from_bits(0xbe927e4f_809c52ad);
+    const C5: f64 = f64::from_bits(0x3e21ee9e_bdb4b1c4);
+    const C6: f64 = f64::from_bits(0xbda8fae9_be8838d4);
+    let y = 0.0;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + (z * r - x * y))
+}
+
 /// Advances a unicycle pose (paper eq. (1)) over `dt` with `(v, ω)` held constant: the exact arc.
 ///
 /// `x += v/ω (sin(φ+ωdt) − sin φ)`, `y −= v/ω (cos(φ+ωdt) − cos φ)`, written without the
 /// cancellation near ω = 0: with `h = ωdt/2`, the chord has length `v·dt·sinc(h)` and points along
 /// `φ + h`, which is the same arc and tends to the straight line continuously.
-#[inline]
+// Always inlined: with the kernels inlined into it LLVM left it out of line (W3 +5 %).
+#[inline(always)]
 pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
     let h = 0.5 * omega * dt;
     let sinc = if libm::fabs(h) < 1e-4 {
         // Taylor series of sin(h)/h; the next term, h⁴/120, is below 1e-18 here.
         1.0 - h * h / 6.0
     } else {
-        libm::sin(h) / h
+        sin(h) / h
     };
     let chord = v * dt * sinc;
-    let dir = Vec2::from_angle(pose.phi + h);
+    // `Vec2::from_angle`, by the inlined `sincos`: headings stay within its usual case.
+    let (s, c) = sincos(pose.phi + h);
+    let dir = Vec2::new(c, s);
     Pose::new(pose.x + chord * dir.x, pose.y + chord * dir.y, wrap_angle(pose.phi + omega * dt))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use core::f64::consts::FRAC_PI_4;
 
     #[test]
     fn wrap_angle_range_and_edges() {
@@ -348,6 +540,126 @@ mod tests {
                 (libm::cos(a).to_bits(), libm::sin(a).to_bits()),
                 "{a:e}"
             );
+        }
+    }
+
+    /// The inlined `sincos`, `sin` and `atan` give libm's bits: every argument of the kernels'
+    /// range on a fine grid and at random (by the bits: every binade alike), atan's ranges on
+    /// a logarithmic grid and any finite double at random, every cut-off and either side of
+    /// it, and arguments outside (tiny, subnormal, zeros, large, non-finite).
+    #[test]
+    fn inlined_kernels_match_libm() {
+        let check = |x: f64| {
+            let (s, c) = sincos(x);
+            let (es, ec) = libm::sincos(x);
+            assert!(s.to_bits() == es.to_bits() || (s.is_nan() && es.is_nan()), "sin part {x:e}");
+            assert!(c.to_bits() == ec.to_bits() || (c.is_nan() && ec.is_nan()), "cos part {x:e}");
+            let (s, es) = (sin(x), libm::sin(x));
+            assert!(s.to_bits() == es.to_bits() || (s.is_nan() && es.is_nan()), "sin {x:e}");
+            let (a, ea) = (atan(x), libm::atan(x));
+            assert!(a.to_bits() == ea.to_bits() || (a.is_nan() && ea.is_nan()), "atan {x:e}");
+        };
+        // The kernels' cut-offs, then atan's.
+        let edges = [
+            0x3e46_a09e_u64,
+            0x3e50_0000,
+            0x3fe9_21fb,
+            0x3fe9_21fc,
+            0x3e40_0000,
+            0x3fdc_0000,
+            0x3fe6_0000,
+            0x3ff3_0000,
+            0x4003_8000,
+            0x4410_0000,
+        ]
+        .map(|hi| f64::from_bits(hi << 32));
+        let specials = [
+            0.0,
+            5e-324,
+            1e-310,
+            1e-20,
+            0.785,
+            FRAC_PI_4,
+            0.8,
+            1.0,
+            3.0,
+            1e6,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+        ];
+        for v in edges.into_iter().chain(specials) {
+            let mut x = v;
+            for _ in 0..64 {
+                check(x);
+                check(-x);
+                x = libm::nextafter(x, f64::INFINITY);
+            }
+            let mut x = v;
+            for _ in 0..64 {
+                check(x);
+                check(-x);
+                x = libm::nextafter(x, 0.0);
+            }
+        }
+        for k in 0..=400_000 {
+            check(-1.0 + f64::from(k) / 200_000.0);
+            // atan's ranges up to 2⁶⁶ and beyond, on a logarithmic grid.
+            check(libm::exp2(-30.0 + f64::from(k) * (100.0 / 400_000.0)));
+        }
+        // A xorshift over the bits between the tiny cut and π/4, and a little beyond.
+        let (lo, hi) = (f64::from_bits(0x3e46_a09e_u64 << 32).to_bits(), 0.9f64.to_bits());
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..1_000_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let x = f64::from_bits(lo + state % (hi - lo));
+            check(x);
+            check(-x);
+            // Any finite positive double, for atan's every range.
+            let x = f64::from_bits(state % f64::MAX.to_bits());
+            check(x);
+            check(-x);
+        }
+    }
+
+    /// The inlined `hypot` gives libm's bits: parts at random over all their bits (every
+    /// exponent alike) and over the usual range, either side of the cut-offs (exponents 0x23d
+    /// and 0x5fd, 64 apart), equal parts, zeros, subnormals, infinities and NaN, in every order
+    /// and sign.
+    #[test]
+    fn inlined_hypot_matches_libm() {
+        let check = |x: f64, y: f64| {
+            for (a, b) in [(x, y), (y, x), (-x, y), (x, -y), (-y, -x)] {
+                let (h, e) = (hypot(a, b), libm::hypot(a, b));
+                assert!(h.to_bits() == e.to_bits() || (h.is_nan() && e.is_nan()), "hypot({a:e}, {b:e})");
+            }
+        };
+        let exponent = |e: u64, mantissa: u64| f64::from_bits(e << 52 | mantissa);
+        let specials = [0.0, 5e-324, 1e-310, 1.0, 3.0, f64::MAX, f64::INFINITY, f64::NAN];
+        let cuts =
+            [0x23c_u64, 0x23d, 0x23e, 0x3ff, 0x5fc, 0x5fd, 0x5fe].map(|e| exponent(e, 0x8_0000_0000_0001));
+        for &a in specials.iter().chain(&cuts) {
+            for &b in specials.iter().chain(&cuts) {
+                check(a, b);
+            }
+        }
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..300_000 {
+            let (a, b) = (next(), next());
+            // Any bits; then the usual range; then exponents at and about 64 apart.
+            check(f64::from_bits(a), f64::from_bits(b));
+            let (ea, m) = (0x23d + a % (0x5fd - 0x23d + 1), a & ((1 << 52) - 1));
+            check(exponent(ea, m), exponent(0x23d + b % (0x5fd - 0x23d + 1), b & ((1 << 52) - 1)));
+            let eb = (ea + 62 + b % 5).min(0x7fe);
+            check(exponent(ea, m), exponent(eb, b & ((1 << 52) - 1)));
         }
     }
 
