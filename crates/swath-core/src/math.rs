@@ -287,6 +287,20 @@ fn wrap_far_angle(angle: f64) -> f64 {
     a
 }
 
+// The usual cases of `hypot`, `sincos`, `sin` and `atan` below are inlined copies of the libm
+// crate's code (rust-lang/libm 0.2, under MIT or Apache-2.0 as this crate is): the calls and
+// the tests the usual case does not need were 6 % of the W3 step's instructions (BENCHMARKS.md,
+// sixth pass; `cargo bench -p swath-sim --bench step` keeps the W3 step's benchmark). Each is
+// tested against libm itself (`inlined_hypot_matches_libm`, `inlined_kernels_match_libm`), so a
+// libm release that changes its bits fails the tests instead of changing ours. libm's `hypot`
+// is from musl (MIT, Copyright © 2005-2020 Rich Felker, et al.); its `atan`, `k_sin` and `k_cos`
+// are from FreeBSD's msun (`s_atan.c`, `k_sin.c`, `k_cos.c`), whose notice is kept here:
+//
+//   Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+//   Developed at SunPro, a Sun Microsystems, Inc. business.
+//   Permission to use, copy, modify, and distribute this software is freely granted,
+//   provided that this notice is preserved.
+
 /// `libm::hypot(x, y)`, bit for bit, its usual case with fewer tests. libm (0.2, `hypot.rs`,
 /// from musl's `hypot.c`) orders `|x| ≥ |y|`, returns early for an infinite or NaN part, a zero
 /// `y` or exponents more than 64 apart, scales parts beyond `2^±(450…510)` by `2^∓700`, and
@@ -429,14 +443,6 @@ fn atan(x: f64) -> f64 {
     let z = hi - (x * (s1 + s2) - lo - x);
     if sign != 0 { -z } else { z }
 }
-
-// The two kernels below are libm's (0.2, `k_sin.rs` and `k_cos.rs`), from FreeBSD's
-// `k_sin.c` and `k_cos.c`:
-//
-//   Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
-//   Developed at SunPro, a Sun Microsystems, Inc. business.
-//   Permission to use, copy, modify, and distribute this software is freely granted,
-//   provided that this notice is preserved.
 
 /// libm's `k_sin(x, 0.0, 0)`: sin(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0.
 #[inline]
