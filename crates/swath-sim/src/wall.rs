@@ -26,7 +26,7 @@ use core::f64::consts::TAU;
 
 use swath_core::math::Vec2;
 
-use chain::{Chain, NearSegment, side_margin};
+use chain::{Chain, KeptNear, NearSegment};
 use conic::{Conic, ConicFrom};
 use sine::SineWall;
 
@@ -217,9 +217,13 @@ pub struct Wall {
     bound_radius: f64,
 }
 
-/// Reusable storage for [`Wall::near`].
+/// Reusable storage for [`Wall::near`]: keep one per moving point (a robot's ring), so that
+/// the segments found near it serve its next queries too.
 #[derive(Debug, Clone, Default)]
 pub struct NearScratch {
+    /// The segments found near an earlier query's centre (`Chain::segments_near_kept`).
+    kept: KeptNear,
+    /// Those of this query, re-centred on it.
     segments: Vec<NearSegment>,
 }
 
@@ -527,8 +531,10 @@ impl Wall {
 
     /// The wall near `centre` (world frame, length units) for rays of at most `max_range`
     /// (length units) from `centre`, such as a ring's: its segments within reach are found once
-    /// (one BVH query), and [`NearWall::cast_ray_toward`] tests each ray against those only.
-    /// `scratch` holds them (reuse it to avoid allocating).
+    /// (from a grid of the BVH's boxes), and [`NearWall::cast_ray_toward`] tests each ray
+    /// against those only. `scratch` holds them, and those of a somewhat larger square, kept
+    /// for the next queries of a point that moves little (reuse it to avoid searching and
+    /// allocating again; the answers do not depend on what it held).
     pub fn near<'a>(&'a self, centre: Vec2, max_range: f64, scratch: &'a mut NearScratch) -> NearWall<'a> {
         let chain = match &self.geometry {
             Geometry::Chain(c) => c,
@@ -546,8 +552,8 @@ impl Wall {
             && max_range >= 0.0
             && !beyond_far(self.bound_center - centre);
         let patch = Some(chain).filter(|_| usable).map(|c| {
-            c.segments_near(centre, c.near_half_width(centre, max_range), &mut scratch.segments);
-            let margin = side_margin(&scratch.segments, centre, c.snap());
+            let half_width = c.near_half_width(centre, max_range);
+            let margin = c.segments_near_kept(centre, half_width, &mut scratch.kept, &mut scratch.segments);
             Patch { chain: c, centre, max_range, segments: &scratch.segments, side_margin: margin }
         });
         NearWall { wall: self, patch, conic: None }
@@ -1354,6 +1360,96 @@ mod tests {
             assert_eq!(near.cast_ray_toward(other, dir, 12.0), w.cast_ray(other, angle, 12.0));
         }
         assert!(decided * 10 >= rays * 9, "{decided} of {rays}");
+    }
+
+    /// Rays of `angles` and `ranges` from `o` through `w.near(o, reach, scratch)` with a
+    /// scratch kept from earlier queries, through a fresh scratch, and by `cast_ray`: the same
+    /// bits.
+    fn kept_near_matches_cast_ray(
+        w: &Wall,
+        o: Vec2,
+        reach: f64,
+        scratch: &mut NearScratch,
+        angles: &[f64],
+        ranges: &[f64],
+    ) {
+        let near = w.near(o, reach, scratch);
+        let mut fresh_scratch = NearScratch::default();
+        let fresh = w.near(o, reach, &mut fresh_scratch);
+        for &angle in angles {
+            let dir = Vec2::from_angle(angle);
+            for &r in ranges {
+                let want = w.cast_ray(o, angle, r).map(f64::to_bits);
+                assert_eq!(near.cast_ray_toward(o, dir, r).map(f64::to_bits), want, "{o:?} {angle} {r}");
+                assert_eq!(fresh.cast_ray_toward(o, dir, r).map(f64::to_bits), want, "{o:?} {angle} {r}");
+            }
+        }
+    }
+
+    /// W2's wall (1 200 segments on a circle of radius 200), a ring of 8 rays moving along it
+    /// with one scratch (the kept segments re-centred most of the time), some rays aimed at
+    /// vertices: `cast_ray`'s bits.
+    #[test]
+    fn kept_near_wall_rays_are_cast_ray_bit_for_bit_on_w2_wall() {
+        let points: Vec<Vec2> = (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect();
+        let w = Wall::new(&WallShape::Polyline { points: points.clone(), closed: true }).expect("valid");
+        let mut scratch = NearScratch::default();
+        for k in 0..1500 {
+            let s = 0.05 / 205.0 * f64::from(k);
+            let r = 205.0 + 6.0 * libm::sin(0.013 * f64::from(k));
+            let o = Vec2::new(r * libm::cos(s), r * libm::sin(s));
+            let mut angles: Vec<f64> = (0..8).map(|j| s + 0.1 + TAU * f64::from(j) / 8.0).collect();
+            angles.extend(points[..40].iter().step_by(3).map(|p| (*p - o).angle()));
+            kept_near_matches_cast_ray(&w, o, 12.0, &mut scratch, &angles, &[12.0, 7.0, 0.0]);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Random polylines, an origin moving by small steps and jumps, rays of several ranges
+        /// (the query's reach too, which changes), origins on vertices now and then, one
+        /// scratch for the whole sequence: every ray has `cast_ray`'s bits (and a fresh
+        /// scratch's).
+        #[test]
+        fn kept_near_wall_rays_are_cast_ray_bit_for_bit(
+            raw in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, any::<bool>()), 3..30),
+            closed in any::<bool>(),
+            start in (-8.0..8.0f64, -8.0..8.0f64),
+            steps in proptest::collection::vec(
+                (prop_oneof![4 => -0.2..0.2f64, 1 => -6.0..6.0f64], -0.2..0.2f64, 0usize..4),
+                1..24,
+            ),
+            angles in proptest::collection::vec(-PI..PI, 1..6),
+        ) {
+            let points: Vec<Vec2> = raw
+                .iter()
+                .map(|&(x, y, grid)| if grid { Vec2::new((x * 2.0).round() * 0.5, (y * 2.0).round() * 0.5) } else { Vec2::new(x, y) })
+                .collect();
+            let Ok(w) = Wall::new(&WallShape::Polyline { points: points.clone(), closed }) else {
+                return Ok(());
+            };
+            let mut scratch = NearScratch::default();
+            let mut o = Vec2::new(start.0, start.1);
+            for (dx, dy, kind) in steps {
+                o = o + Vec2::new(dx, dy);
+                let (origin, reach) = match kind {
+                    0 => (o, 12.0),
+                    1 => (o, 4.0),
+                    2 => (points[raw.len() / 2], 12.0),
+                    _ => (o, 12.5),
+                };
+                let mut angles = angles.clone();
+                angles.extend(points.iter().filter(|p| **p != origin).map(|p| (*p - origin).angle()));
+                angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+                kept_near_matches_cast_ray(&w, origin, reach, &mut scratch, &angles, &[reach, 0.5 * reach, 0.0]);
+            }
+        }
     }
 
     proptest! {

@@ -7,6 +7,8 @@
 //! epsilon, which misses short segments hit at a grazing angle; its BVH traversal also keeps
 //! only hits strictly closer than the range.)
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use parry2d_f64::bounding_volume::Aabb;
 use parry2d_f64::math::Vector;
 use parry2d_f64::partitioning::{BvhNode, TraversalAction};
@@ -41,18 +43,67 @@ impl Segment {
         Segment { a, b, e, parallel: parallel_tolerance(e), e_l1: e.x.abs() + e.y.abs() }
     }
 
-    /// As a [`NearSegment`] of a query round `centre`, with index `index` (in no block).
-    fn near(&self, index: u32, centre: Vec2) -> NearSegment {
+    /// As a [`KeptSegment`] with index `index` (in no block yet).
+    fn kept(&self, index: u32) -> KeptSegment {
+        KeptSegment {
+            a: self.a,
+            b: self.b,
+            e_l1: self.e_l1,
+            index,
+            block: 0,
+            cell_centre: Vec2::ZERO,
+            cell_radius: f64::INFINITY,
+        }
+    }
+}
+
+/// A segment of a [`KeptNear`] list: a [`NearSegment`] before the query's centre is taken off.
+#[derive(Debug, Clone, Copy)]
+struct KeptSegment {
+    a: Vec2,
+    b: Vec2,
+    /// [`Segment::e_l1`].
+    e_l1: f64,
+    /// [`NearSegment::index`] and [`NearSegment::block`].
+    index: u32,
+    block: u32,
+    /// The centre of the block's cell (world frame) and [`SegmentGrid::radius`] of it, length
+    /// units, on every segment of the block.
+    cell_centre: Vec2,
+    cell_radius: f64,
+}
+
+impl KeptSegment {
+    /// As a [`NearSegment`] of a query round `centre`: the same operations on the same values
+    /// as a list found from `centre` itself makes ([`SegmentGrid::close_block`] says why the
+    /// block's reach holds), so the same bits.
+    fn near(&self, centre: Vec2) -> NearSegment {
+        let c = self.cell_centre - centre;
+        let radius = self.cell_radius;
         NearSegment {
             pa: self.a - centre,
             pb: self.b - centre,
             e_l1: self.e_l1,
-            index,
-            block: 0,
-            block_centre: Vec2::ZERO,
-            block_reach: f64::INFINITY,
+            index: self.index,
+            block: self.block,
+            block_centre: c,
+            block_reach: radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius),
         }
     }
+}
+
+/// The segments near a point kept across queries ([`Chain::segments_near_kept`]): those whose
+/// BVH leaf box meets a square somewhat larger than a query needs, found once and re-centred
+/// on each later query whose square lies inside it.
+#[derive(Debug, Clone, Default)]
+pub(super) struct KeptNear {
+    /// The [`Chain::id`] of the chain they were found on (`None`: nothing kept).
+    chain: Option<u64>,
+    /// The square's lower and upper corners, exactly as the search tested boxes against them.
+    lo: Vec2,
+    hi: Vec2,
+    /// Every segment whose leaf box meets the square, in the grid's order, in blocks.
+    segments: Vec<KeptSegment>,
 }
 
 /// A segment of a chain near some point: what the side test of [`Chain::cast_ray_among`] reads
@@ -67,7 +118,7 @@ pub(super) struct NearSegment {
     e_l1: f64,
     /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
     index: u32,
-    /// When this segment begins a block of a [`Chain::segments_near`] list: the block's
+    /// When this segment begins a block of a [`Chain::segments_near_kept`] list: the block's
     /// length (this segment and the next `block − 1`), else 0 (in the middle of a block).
     block: u32,
     /// The centre of the block's cell less the query's centre, and a bound on how far every
@@ -96,16 +147,19 @@ pub(super) fn side_margin(near: &[NearSegment], centre: Vec2, snap: f64) -> f64 
 /// A polyline, open or closed, with at least one segment and no zero-length segment.
 #[derive(Debug, Clone)]
 pub(super) struct Chain {
+    /// Distinct for every chain [`Chain::new`] builds (a clone, the same segments, shares it):
+    /// what a [`KeptNear`] list was found on.
+    id: u64,
     polyline: Polyline,
     closed: bool,
     /// On-wall band, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
-    /// The BVH's leaf boxes on a grid, for [`Chain::segments_near`].
+    /// The BVH's leaf boxes on a grid, for [`Chain::segments_meeting`].
     grid: SegmentGrid,
 }
 
 /// The leaf boxes of a chain's BVH on a uniform grid, so that the segments whose box meets a
-/// square ([`Chain::segments_near`]) are found in a few runs of one array instead of by a
+/// square ([`Chain::segments_meeting`]) are found in a few runs of one array instead of by a
 /// traversal of the BVH.
 ///
 /// A segment is listed in every cell its box meets, and a query reports it only from the first
@@ -249,20 +303,22 @@ impl SegmentGrid {
         self.origin + Vec2::new(column as f64 + 0.5, row as f64 + 0.5) * self.cell
     }
 
-    /// Makes `out[head..]`, the segments found in the cell at `column` and `row` for a query
-    /// round `centre`, a block (nothing when empty).
+    /// Makes `out[head..]`, the segments found in the cell at `column` and `row`, a block
+    /// (nothing when empty).
     ///
-    /// Their ends lie within the cell's radius of its centre, and `pa`, `pb` and the block's
-    /// centre are each within an ulp of their exact differences with `centre` (a difference
-    /// rounds to within ε of its value): covered by 10⁻¹² of them.
-    fn close_block(&self, out: &mut [NearSegment], head: usize, column: usize, row: usize, centre: Vec2) {
+    /// Their ends lie within the cell's radius of its centre, and for a query round `centre`,
+    /// `pa`, `pb` and the block's centre are each within an ulp of their exact differences with
+    /// `centre` (a difference rounds to within ε of its value): covered by the 10⁻¹² of them in
+    /// the block's reach ([`KeptSegment::near`]).
+    fn close_block(&self, out: &mut [KeptSegment], head: usize, column: usize, row: usize) {
         let len = out.len().saturating_sub(head);
-        if let Some(s) = out.get_mut(head) {
-            let c = self.cell_centre(column, row) - centre;
+        if head < out.len() {
+            let centre = self.cell_centre(column, row);
             let radius = self.radius[row * self.columns + column];
-            s.block = len as u32;
-            s.block_centre = c;
-            s.block_reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius);
+            for s in &mut out[head..] {
+                (s.cell_centre, s.cell_radius) = (centre, radius);
+            }
+            out[head].block = len as u32;
         }
     }
 
@@ -277,6 +333,12 @@ impl SegmentGrid {
     fn cell_range(&self, b: &Aabb) -> ((usize, usize), (usize, usize)) {
         (self.cell_coordinates(from_parry(b.mins)), self.cell_coordinates(from_parry(b.maxs)))
     }
+}
+
+/// The lower and upper corners of the square of half-side `half_width` round `centre`.
+fn query_square(centre: Vec2, half_width: f64) -> (Vec2, Vec2) {
+    let h = Vector::new(half_width, half_width);
+    (from_parry(to_parry(centre) - h), from_parry(to_parry(centre) + h))
 }
 
 fn to_parry(v: Vec2) -> Vector {
@@ -365,7 +427,15 @@ impl Chain {
             }
             TraversalAction::Continue
         });
-        Chain { polyline, closed, snap: ON_WALL_RELATIVE * scale, grid: SegmentGrid::new(segments, boxes) }
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
+        let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
+        Chain {
+            id,
+            polyline,
+            closed,
+            snap: ON_WALL_RELATIVE * scale,
+            grid: SegmentGrid::new(segments, boxes),
+        }
     }
 
     pub(super) fn is_closed(&self) -> bool {
@@ -373,6 +443,7 @@ impl Chain {
     }
 
     /// The on-wall band, length units.
+    #[cfg(test)]
     pub(super) fn snap(&self) -> f64 {
         self.snap
     }
@@ -409,14 +480,75 @@ impl Chain {
     /// Replaces `out` with the segments whose BVH leaf box meets the square of half-side
     /// `half_width` around `centre` (length units; parry's inclusive box test), in the grid's
     /// order: the set the BVH's traversal finds ([`SegmentGrid`] says why).
+    #[cfg(test)]
     pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
+        let (lo, hi) = query_square(centre, half_width);
+        let mut kept = Vec::new();
+        self.segments_meeting(lo, hi, &mut kept);
         out.clear();
-        let h = Vector::new(half_width, half_width);
-        let (lo, hi) = (to_parry(centre) - h, to_parry(centre) + h);
-        let query = BvhNode::leaf(Aabb::new(lo, hi), 0);
+        out.extend(kept.iter().map(|k| k.near(centre)));
+    }
+
+    /// `segments_near(centre, half_width, out)` or more (see below), through `kept`,
+    /// and returns their [`side_margin`]: what [`Chain::cast_ray_among`] needs for rays from
+    /// `centre` (finite, as `half_width`).
+    ///
+    /// `kept` holds the segments whose box meets a square larger by a skin, found from the
+    /// centre of an earlier query; while this query's square lies inside that one, corner by
+    /// corner as the box tests compute them, every box that meets this square (`b₀ ≤ q₁ ≤ Q₁`,
+    /// `Q₀ ≤ q₀ ≤ b₁` on each axis) meets the kept one: the kept segments are a superset of
+    /// this query's, and only their differences with the new centre are computed afresh
+    /// ([`KeptSegment::near`]: each kept segment has the bits a fresh search would give it).
+    /// Otherwise (another chain, a square reaching out of it) the square of half-side
+    /// `half_width + skin` round `centre` is searched and kept; it holds the query's square,
+    /// rounding being monotone.
+    ///
+    /// The extra segments change no answer of [`Chain::cast_ray_among`] (its proof needs only
+    /// that its list holds every leaf the traversal can visit), nor do the list's order and
+    /// blocks (the order decides only which of equal hits is kept, hence whether the full
+    /// cast is asked; the value and the answer are the same), and their margin is at least
+    /// this query's (a maximum over more segments), which only the side test reads.
+    pub(super) fn segments_near_kept(
+        &self,
+        centre: Vec2,
+        half_width: f64,
+        kept: &mut KeptNear,
+        out: &mut Vec<NearSegment>,
+    ) -> f64 {
+        let (lo, hi) = query_square(centre, half_width);
+        let inside = kept.chain == Some(self.id)
+            && lo.x >= kept.lo.x
+            && lo.y >= kept.lo.y
+            && hi.x <= kept.hi.x
+            && hi.y <= kept.hi.y;
+        if !inside {
+            (kept.lo, kept.hi) = query_square(centre, half_width + Self::skin(half_width));
+            self.segments_meeting(kept.lo, kept.hi, &mut kept.segments);
+            kept.chain = Some(self.id);
+        }
+        out.clear();
+        out.extend(kept.segments.iter().map(|k| k.near(centre)));
+        side_margin(out, centre, self.snap)
+    }
+
+    /// How much larger than a query's square of half-side `half_width` the kept one is
+    /// ([`Chain::segments_near_kept`]), length units: larger, more segments a ray tests;
+    /// smaller, more searches.
+    fn skin(half_width: f64) -> f64 {
+        half_width * Self::SKIN_PER_HALF_WIDTH
+    }
+
+    /// [`Chain::skin`] per half-width of the query (measured on W2: see `BENCHMARKS.md`).
+    const SKIN_PER_HALF_WIDTH: f64 = 1.0 / 16.0;
+
+    /// Replaces `out` with the segments whose BVH leaf box meets the box from `lo` to `hi`
+    /// (parry's inclusive test), in the grid's order, each cell's a block.
+    fn segments_meeting(&self, lo: Vec2, hi: Vec2, out: &mut Vec<KeptSegment>) {
+        out.clear();
+        let query = BvhNode::leaf(Aabb::new(to_parry(lo), to_parry(hi)), 0);
         let grid = &self.grid;
-        let (c0, r0) = grid.cell_coordinates(from_parry(lo));
-        let (c1, r1) = grid.cell_coordinates(from_parry(hi));
+        let (c0, r0) = grid.cell_coordinates(lo);
+        let (c1, r1) = grid.cell_coordinates(hi);
         for row in r0..=r1 {
             // A row's cells c0..=c1 are one run of `entries`, cell after cell; each cell's
             // segments found make a block.
@@ -432,17 +564,17 @@ impl Chain {
                     .filter(|(_, b)| first && BvhNode::leaf(*b, 0).intersects(&query))
                 {
                     if e.column as usize != column {
-                        grid.close_block(out, head, column, row, centre);
+                        grid.close_block(out, head, column, row);
                         (head, column) = (out.len(), e.column as usize);
                     }
-                    out.push(s.near(e.segment, centre));
+                    out.push(s.kept(e.segment));
                 }
             }
-            grid.close_block(out, head, column, row, centre);
+            grid.close_block(out, head, column, row);
         }
     }
 
-    /// [`Chain::segments_near`] by a traversal of the BVH (what the grid replaces), in the
+    /// `Chain::segments_near` by a traversal of the BVH (what the grid replaces), in the
     /// traversal's order.
     #[cfg(test)]
     pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
@@ -455,7 +587,12 @@ impl Chain {
             }
             if let Some(i) = node.leaf_data() {
                 // Each its own block, never skipped whole.
-                out.push(NearSegment { block: 1, ..Segment::of(&self.polyline, i).near(i, centre) });
+                let kept = KeptSegment { block: 1, ..Segment::of(&self.polyline, i).kept(i) };
+                out.push(NearSegment {
+                    block_centre: Vec2::ZERO,
+                    block_reach: f64::INFINITY,
+                    ..kept.near(centre)
+                });
             }
             TraversalAction::Continue
         });
@@ -476,8 +613,8 @@ impl Chain {
     ///
     /// `near` must hold every segment whose leaf box meets the square of half-side
     /// [`Chain::near_half_width`]`(origin, max_range)` around `origin` (more do no harm),
-    /// found from `origin` by [`Chain::segments_near`], and `side_margin` be [`side_margin`] of
-    /// them (or more).
+    /// re-centred on `origin` ([`Chain::segments_near_kept`]), and `side_margin` be
+    /// [`side_margin`] of them (or more).
     ///
     /// Why it is exact. parry's traversal ([`parry2d_f64::partitioning::Bvh::find_best`]) keeps
     /// the least `t` below the running best (from `limit`) among the leaves it visits, and visits
@@ -492,7 +629,16 @@ impl Chain {
     /// nearest hit lies outside its own box (rounding, or the vertex slack past an end) is the
     /// traversal order needed, and this answers `None`.
     ///
-    /// A block of `near` (a cell's segments, [`Chain::segments_near`]) is skipped whole when
+    /// Nothing here uses more of `near` than that it holds every visited leaf, so segments
+    /// beyond the square (a kept list, [`Chain::segments_near_kept`]) change no answer, nor
+    /// does the order in which `near` lists them: of equal hits the first listed is kept, and
+    /// the order decides only whether its box passes the check (else `None`: the full cast,
+    /// whose answer is the same value); equal values are equal bits but for ±0, which
+    /// [`Chain::finish_cast`] both turns into `+0` (a hit within `snap` of the start). An extra
+    /// segment kept as the best has a box that misses the square, so `g ≥ limit > t` or no
+    /// entry: `None`, the full cast.
+    ///
+    /// A block of `near` (a cell's segments, [`Chain::segments_meeting`]) is skipped whole when
     /// `|d × c| > ρ + margin`, `c` its `block_centre` and `ρ` its `block_reach`: its segments'
     /// ends `p` (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` (`block_reach` says why), so the
     /// exact `d × p = d × c + d × (p − c)` is beyond `margin` on the same side by more than
@@ -755,6 +901,141 @@ mod tests {
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
             for a in angles {
                 blocks_skip_only_skipped_segments(&chain, centre, Vec2::from_angle(a), range);
+            }
+        }
+    }
+
+    /// One query through `kept`: its list holds every segment of a fresh search with the same
+    /// bits (and maybe more, each once), its margin is at least the fresh one; returns whether
+    /// the kept list was reused (no search).
+    fn kept_query(chain: &Chain, centre: Vec2, half_width: f64, kept: &mut KeptNear) -> bool {
+        let before = (kept.chain, kept.lo, kept.hi);
+        let mut near = Vec::new();
+        let margin = chain.segments_near_kept(centre, half_width, kept, &mut near);
+        let reused = before == (kept.chain, kept.lo, kept.hi) && before.0.is_some();
+        let mut fresh = Vec::new();
+        chain.segments_near(centre, half_width, &mut fresh);
+        let fields = |s: &NearSegment| (s.index, [s.e_l1, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits));
+        let mut listed: Vec<_> = near.iter().map(fields).collect();
+        listed.sort_unstable();
+        let count = listed.len();
+        listed.dedup_by_key(|f| f.0);
+        assert_eq!(listed.len(), count, "a segment listed twice");
+        for s in &fresh {
+            assert!(listed.binary_search(&fields(s)).is_ok(), "{centre:?} {half_width}: {} missing", s.index);
+        }
+        assert!(margin >= side_margin(&fresh, centre, chain.snap()));
+        // Its blocks cover the list, each within its cell's reach.
+        let mut rest = &near[..];
+        while let Some(head) = rest.first() {
+            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+            rest = after;
+            for s in block {
+                for p in [s.pa, s.pb] {
+                    assert!((p - head.block_centre).norm() <= head.block_reach);
+                }
+            }
+        }
+        reused
+    }
+
+    /// Centres next to `centre` whose query square's lower x edge, then upper y edge, is the
+    /// kept square's exactly (when some centre rounds to it), an ulp inside and an ulp beyond.
+    fn edge_probes(centre: Vec2, half_width: f64, kept: &KeptNear) -> Vec<(Vec2, bool)> {
+        let mut probes = Vec::new();
+        let mut x = kept.lo.x + half_width;
+        for _ in 0..8 {
+            let lo = query_square(Vec2::new(x, centre.y), half_width).0.x;
+            x = if lo < kept.lo.x {
+                x.next_up()
+            } else if lo > kept.lo.x {
+                x.next_down()
+            } else {
+                break;
+            };
+        }
+        let on = query_square(Vec2::new(x, centre.y), half_width).0.x == kept.lo.x;
+        probes.extend([x.next_down(), x, x.next_up()].map(|x| (Vec2::new(x, centre.y), on)));
+        let mut y = kept.hi.y - half_width;
+        for _ in 0..8 {
+            let hi = query_square(Vec2::new(centre.x, y), half_width).1.y;
+            y = if hi < kept.hi.y {
+                y.next_up()
+            } else if hi > kept.hi.y {
+                y.next_down()
+            } else {
+                break;
+            };
+        }
+        let on = query_square(Vec2::new(centre.x, y), half_width).1.y == kept.hi.y;
+        probes.extend([y.next_up(), y, y.next_down()].map(|y| (Vec2::new(centre.x, y), on)));
+        probes
+    }
+
+    /// W2's wall, a point moving along it as a robot does (0.012 a query, turning), queries of
+    /// a ring's half-width through one kept list, and probes at the kept square's edges: each
+    /// list holds the fresh search's segments with their bits; most queries reuse the kept
+    /// list, and so does a square on its edge exactly.
+    #[test]
+    fn kept_segments_hold_a_fresh_search_on_w2_wall() {
+        let points: Vec<Vec2> = (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect();
+        let chain = Chain::new(&points, true);
+        let mut kept = KeptNear::default();
+        let (mut reused, mut on_edge) = (0, 0);
+        let half_width = chain.near_half_width(Vec2::new(205.0, 0.0), 12.0);
+        for k in 0..3000 {
+            let s = 0.012 / 205.0 * f64::from(k);
+            let r = 205.0 + 3.0 * libm::sin(0.01 * f64::from(k));
+            let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
+            reused += usize::from(kept_query(&chain, centre, half_width, &mut kept));
+            if k % 97 == 0 {
+                let mut probe_kept = kept.clone();
+                for (probe, on) in edge_probes(centre, half_width, &kept) {
+                    let reuse = kept_query(&chain, probe, half_width, &mut probe_kept);
+                    on_edge += usize::from(on && reuse && probe_kept.lo == kept.lo);
+                    probe_kept = kept.clone();
+                }
+            }
+        }
+        assert!(reused >= 2900, "{reused}");
+        assert!(on_edge >= 20, "{on_edge}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines, a point moving by random steps (small, as a robot's, and jumps),
+        /// queries of several half-widths through one kept list, and probes at the kept
+        /// square's edges (exactly on, an ulp inside, an ulp beyond): each query's list holds
+        /// the fresh search's segments with their bits.
+        #[test]
+        fn kept_segments_hold_a_fresh_search(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            closed in any::<bool>(),
+            start in (-30.0..30.0f64, -30.0..30.0f64),
+            steps in proptest::collection::vec(
+                (prop_oneof![4 => -0.3..0.3f64, 1 => -10.0..10.0f64], -0.3..0.3f64, 0usize..4, any::<bool>()),
+                1..40,
+            ),
+        ) {
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
+            let chain = Chain::new(&points, closed);
+            let mut kept = KeptNear::default();
+            let mut centre = Vec2::new(start.0, start.1);
+            for (dx, dy, w, probe) in steps {
+                centre = centre + Vec2::new(dx, dy);
+                let half_width = [12.0, 3.0, 12.5, 0.0][w];
+                kept_query(&chain, centre, half_width, &mut kept);
+                if probe {
+                    for (p, _) in edge_probes(centre, half_width, &kept.clone()) {
+                        kept_query(&chain, p, half_width, &mut kept);
+                    }
+                }
             }
         }
     }
