@@ -26,7 +26,7 @@ use core::f64::consts::TAU;
 
 use swath_core::math::Vec2;
 
-use chain::{Chain, KeptNear, NearSegment};
+use chain::{Chain, KeptNear, NearList};
 use conic::{Conic, ConicFrom};
 use sine::SineWall;
 
@@ -224,7 +224,7 @@ pub struct NearScratch {
     /// The segments found near an earlier query's centre (`Chain::segments_near_kept`).
     kept: KeptNear,
     /// Those of this query, re-centred on it.
-    segments: Vec<NearSegment>,
+    near: NearList,
 }
 
 /// A wall seen from one point: [`Wall::near`].
@@ -244,10 +244,9 @@ struct Patch<'a> {
     centre: Vec2,
     /// The longest ray the segments cover, length units.
     max_range: f64,
-    /// Every segment whose BVH box a ray from `centre` of at most `max_range` can visit.
-    segments: &'a [NearSegment],
-    /// Their `chain::side_margin`.
-    side_margin: f64,
+    /// Every segment whose BVH box a ray from `centre` of at most `max_range` can visit, and
+    /// maybe more, with their side margin.
+    near: &'a NearList,
 }
 
 impl<'a> From<&'a Wall> for NearWall<'a> {
@@ -553,8 +552,8 @@ impl Wall {
             && !beyond_far(self.bound_center - centre);
         let patch = Some(chain).filter(|_| usable).map(|c| {
             let half_width = c.near_half_width(centre, max_range);
-            let margin = c.segments_near_kept(centre, half_width, &mut scratch.kept, &mut scratch.segments);
-            Patch { chain: c, centre, max_range, segments: &scratch.segments, side_margin: margin }
+            c.segments_near_kept(centre, half_width, &mut scratch.kept, &mut scratch.near);
+            Patch { chain: c, centre, max_range, near: &scratch.near }
         });
         NearWall { wall: self, patch, conic: None }
     }
@@ -585,7 +584,7 @@ impl Wall {
         if let Some(p) = patch
             && origin == p.centre
             && max_range <= p.max_range
-            && let Some(answer) = p.chain.cast_ray_among(p.segments, p.side_margin, origin, dir, max_range)
+            && let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range)
         {
             return answer;
         }
@@ -1309,7 +1308,7 @@ mod tests {
                 assert_eq!(near.cast_ray_toward(o, dir, r).map(f64::to_bits), want, "{o:?} {angle} {r}");
                 assert_eq!(w.cast_ray_toward(o, dir, r).map(f64::to_bits), want);
                 if let Some(p) = &near.patch
-                    && p.chain.cast_ray_among(p.segments, p.side_margin, o, dir, r).is_some()
+                    && p.chain.cast_ray_among(p.near, o, dir, r).is_some()
                 {
                     decided += 1;
                 }

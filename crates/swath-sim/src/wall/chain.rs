@@ -43,17 +43,9 @@ impl Segment {
         Segment { a, b, e, parallel: parallel_tolerance(e), e_l1: e.x.abs() + e.y.abs() }
     }
 
-    /// As a [`KeptSegment`] with index `index` (in no block yet).
+    /// As a [`KeptSegment`] with index `index`.
     fn kept(&self, index: u32) -> KeptSegment {
-        KeptSegment {
-            a: self.a,
-            b: self.b,
-            e_l1: self.e_l1,
-            index,
-            block: 0,
-            cell_centre: Vec2::ZERO,
-            cell_radius: f64::INFINITY,
-        }
+        KeptSegment { a: self.a, b: self.b, index }
     }
 }
 
@@ -62,32 +54,42 @@ impl Segment {
 struct KeptSegment {
     a: Vec2,
     b: Vec2,
-    /// [`Segment::e_l1`].
-    e_l1: f64,
-    /// [`NearSegment::index`] and [`NearSegment::block`].
+    /// [`NearSegment::index`].
     index: u32,
-    block: u32,
-    /// The centre of the block's cell (world frame) and [`SegmentGrid::radius`] of it, length
-    /// units, on every segment of the block.
+}
+
+impl KeptSegment {
+    /// As a [`NearSegment`] of a query round `centre`: the operations of a list found from
+    /// `centre` itself on the same values, so the same bits.
+    fn near(&self, centre: Vec2) -> NearSegment {
+        NearSegment { pa: self.a - centre, pb: self.b - centre, index: self.index }
+    }
+}
+
+/// A block of a [`KeptNear`] list: the segments found in one cell of the grid.
+#[derive(Debug, Clone, Copy)]
+struct KeptBlock {
+    /// How many (the next ones of the list).
+    len: u32,
+    /// The cell's centre (world frame) and [`SegmentGrid::radius`], length units.
     cell_centre: Vec2,
     cell_radius: f64,
 }
 
-impl KeptSegment {
-    /// As a [`NearSegment`] of a query round `centre`: the same operations on the same values
-    /// as a list found from `centre` itself makes ([`SegmentGrid::close_block`] says why the
-    /// block's reach holds), so the same bits.
-    fn near(&self, centre: Vec2) -> NearSegment {
+impl KeptBlock {
+    /// As a [`NearBlock`] of a query round `centre`.
+    ///
+    /// The block's segments' ends lie within the cell's radius of its centre, and `pa`, `pb`
+    /// and the block's centre are each within an ulp of their exact differences with `centre`
+    /// (a difference rounds to within ε of its value): covered by the 10⁻¹² of them in the
+    /// reach.
+    fn near(&self, centre: Vec2) -> NearBlock {
         let c = self.cell_centre - centre;
         let radius = self.cell_radius;
-        NearSegment {
-            pa: self.a - centre,
-            pb: self.b - centre,
-            e_l1: self.e_l1,
-            index: self.index,
-            block: self.block,
-            block_centre: c,
-            block_reach: radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius),
+        NearBlock {
+            len: self.len,
+            centre: c,
+            reach: radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius),
         }
     }
 }
@@ -102,8 +104,14 @@ pub(super) struct KeptNear {
     /// The square's lower and upper corners, exactly as the search tested boxes against them.
     lo: Vec2,
     hi: Vec2,
-    /// Every segment whose leaf box meets the square, in the grid's order, in blocks.
+    /// The centre they were found from, and the [`side_margin`] size of the segments seen
+    /// from it (the largest `|pa|₁ + |pb|₁ + |e|₁` as [`Chain::size`] computes it).
+    centre: Vec2,
+    size: f64,
+    /// Every segment whose leaf box meets the square, in the grid's order, …
     segments: Vec<KeptSegment>,
+    /// … in blocks, which cover it.
+    blocks: Vec<KeptBlock>,
 }
 
 /// A segment of a chain near some point: what the side test of [`Chain::cast_ray_among`] reads
@@ -114,22 +122,36 @@ pub(super) struct NearSegment {
     /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
     pa: Vec2,
     pb: Vec2,
-    /// The segment's `|e.x| + |e.y|` ([`Segment::e_l1`]).
-    e_l1: f64,
     /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
     index: u32,
-    /// When this segment begins a block of a [`Chain::segments_near_kept`] list: the block's
-    /// length (this segment and the next `block − 1`), else 0 (in the middle of a block).
-    block: u32,
-    /// The centre of the block's cell less the query's centre, and a bound on how far every
-    /// end (`pa`, `pb`) of the block's segments lies from it (its rounding included), length
-    /// units: see [`Chain::cast_ray_among`].
-    block_centre: Vec2,
-    block_reach: f64,
 }
 
-/// A distance from a ray's line beyond which, when both ends of a segment of `near` lie on one
-/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray.
+/// A block of a [`NearList`]: segments whose ends lie near a point, so that a ray passing
+/// far from it skips them whole ([`Chain::cast_ray_among`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearBlock {
+    /// How many segments (the next ones of the list).
+    len: u32,
+    /// The point (a cell's centre) less the query's centre, and a bound on how far every end
+    /// (`pa`, `pb`) of the block's segments lies from it (its rounding included), length
+    /// units: see [`Chain::cast_ray_among`].
+    centre: Vec2,
+    reach: f64,
+}
+
+/// The segments of a chain near a query's centre, in blocks, with their [`side_margin`]: what
+/// [`Chain::cast_ray_among`] reads ([`Chain::segments_near_kept`] makes it).
+#[derive(Debug, Clone, Default)]
+pub(super) struct NearList {
+    segments: Vec<NearSegment>,
+    /// They cover `segments`, in order.
+    blocks: Vec<NearBlock>,
+    side_margin: f64,
+}
+
+/// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
+/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray; `size`
+/// is at least the largest `|pa|₁ + |pb|₁ + |e|₁` of the list's segments ([`Chain::size`]).
 ///
 /// Why. With `α = d × (a − s)` and `β = d × (b − s)` as `ray_segment` rounds them (`s` the
 /// start), its parallel branch misses when `|α| > snap`, and its other branch computes
@@ -137,11 +159,15 @@ pub(super) struct NearSegment {
 /// above 1 by `min(|α|, |β|)/|α − β|`, which exceeds the slack `1e-12` once `min(|α|, |β|)`
 /// exceeds `1e-12·|e| + 2|η|`. Every rounding here (of `a − s`, `a − centre`, the crosses,
 /// `s` itself) is a few ulps of the lengths involved, all within the sum bounded below;
-/// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch.
-pub(super) fn side_margin(near: &[NearSegment], centre: Vec2, snap: f64) -> f64 {
-    let l1 = |v: Vec2| v.x.abs() + v.y.abs();
-    let size = near.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + s.e_l1));
+/// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch. A larger
+/// `size` makes a larger margin, which only skips less.
+fn side_margin(size: f64, centre: Vec2, snap: f64) -> f64 {
     1e-11 * (size + l1(centre) + snap + 1.0) + 3.0 * snap
+}
+
+/// `|v.x| + |v.y|`.
+fn l1(v: Vec2) -> f64 {
+    v.x.abs() + v.y.abs()
 }
 
 /// A polyline, open or closed, with at least one segment and no zero-length segment.
@@ -303,22 +329,22 @@ impl SegmentGrid {
         self.origin + Vec2::new(column as f64 + 0.5, row as f64 + 0.5) * self.cell
     }
 
-    /// Makes `out[head..]`, the segments found in the cell at `column` and `row`, a block
-    /// (nothing when empty).
-    ///
-    /// Their ends lie within the cell's radius of its centre, and for a query round `centre`,
-    /// `pa`, `pb` and the block's centre are each within an ulp of their exact differences with
-    /// `centre` (a difference rounds to within ε of its value): covered by the 10⁻¹² of them in
-    /// the block's reach ([`KeptSegment::near`]).
-    fn close_block(&self, out: &mut [KeptSegment], head: usize, column: usize, row: usize) {
-        let len = out.len().saturating_sub(head);
-        if head < out.len() {
-            let centre = self.cell_centre(column, row);
-            let radius = self.radius[row * self.columns + column];
-            for s in &mut out[head..] {
-                (s.cell_centre, s.cell_radius) = (centre, radius);
-            }
-            out[head].block = len as u32;
+    /// Makes `segments[head..]`, the segments found in the cell at `column` and `row`, a block
+    /// of `blocks` (nothing when empty).
+    fn close_block(
+        &self,
+        segments: &[KeptSegment],
+        blocks: &mut Vec<KeptBlock>,
+        head: usize,
+        column: usize,
+        row: usize,
+    ) {
+        if head < segments.len() {
+            blocks.push(KeptBlock {
+                len: (segments.len() - head) as u32,
+                cell_centre: self.cell_centre(column, row),
+                cell_radius: self.radius[row * self.columns + column],
+            });
         }
     }
 
@@ -481,40 +507,54 @@ impl Chain {
     /// `half_width` around `centre` (length units; parry's inclusive box test), in the grid's
     /// order: the set the BVH's traversal finds ([`SegmentGrid`] says why).
     #[cfg(test)]
-    pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
+    pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
         let (lo, hi) = query_square(centre, half_width);
-        let mut kept = Vec::new();
+        let mut kept = KeptNear::default();
         self.segments_meeting(lo, hi, &mut kept);
-        out.clear();
-        out.extend(kept.iter().map(|k| k.near(centre)));
+        out.segments.clear();
+        out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+        out.blocks.clear();
+        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
     }
 
-    /// `segments_near(centre, half_width, out)` or more (see below), through `kept`,
-    /// and returns their [`side_margin`]: what [`Chain::cast_ray_among`] needs for rays from
-    /// `centre` (finite, as `half_width`).
+    /// The largest `|pa|₁ + |pb|₁ + |e|₁` of `segments`, for [`side_margin`].
+    fn size(&self, segments: &[NearSegment]) -> f64 {
+        let e_l1 =
+            |s: &NearSegment| self.grid.segments.get(s.index as usize).map_or(f64::INFINITY, |(g, _)| g.e_l1);
+        segments.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + e_l1(s)))
+    }
+
+    /// Makes `out` the segments whose leaf box meets the square of half-side `half_width`
+    /// around `centre`, or more (see below), through `kept`: what [`Chain::cast_ray_among`]
+    /// needs for rays from `centre` (finite, as `half_width`).
     ///
     /// `kept` holds the segments whose box meets a square larger by a skin, found from the
     /// centre of an earlier query; while this query's square lies inside that one, corner by
     /// corner as the box tests compute them, every box that meets this square (`b₀ ≤ q₁ ≤ Q₁`,
     /// `Q₀ ≤ q₀ ≤ b₁` on each axis) meets the kept one: the kept segments are a superset of
     /// this query's, and only their differences with the new centre are computed afresh
-    /// ([`KeptSegment::near`]: each kept segment has the bits a fresh search would give it).
-    /// Otherwise (another chain, a square reaching out of it) the square of half-side
-    /// `half_width + skin` round `centre` is searched and kept; it holds the query's square,
-    /// rounding being monotone.
+    /// ([`KeptSegment::near`], [`KeptBlock::near`]: each has the bits a fresh search would
+    /// give it). Otherwise (another chain, a square reaching out of it) the square of
+    /// half-side `half_width + skin` round `centre` is searched and kept; it holds the query's
+    /// square, rounding being monotone.
     ///
     /// The extra segments change no answer of [`Chain::cast_ray_among`] (its proof needs only
     /// that its list holds every leaf the traversal can visit), nor do the list's order and
-    /// blocks (the order decides only which of equal hits is kept, hence whether the full
-    /// cast is asked; the value and the answer are the same), and their margin is at least
-    /// this query's (a maximum over more segments), which only the side test reads.
+    /// blocks (see there).
+    ///
+    /// The margin's size: `(S₀ + 2|c − c₀|₁)(1 + 10⁻⁹)`, `S₀` the kept size seen from the
+    /// kept centre `c₀`. Exactly, `|a − c|₁ ≤ |a − c₀|₁ + |c − c₀|₁` for each end; the
+    /// computed sums and differences are within a factor `(1 + ε)^10` of exact ones, far
+    /// inside `1 + 10⁻⁹`: at least [`Chain::size`] of the list from `c` (a larger margin only
+    /// skips less).
     pub(super) fn segments_near_kept(
         &self,
         centre: Vec2,
         half_width: f64,
         kept: &mut KeptNear,
-        out: &mut Vec<NearSegment>,
-    ) -> f64 {
+        out: &mut NearList,
+    ) {
         let (lo, hi) = query_square(centre, half_width);
         let inside = kept.chain == Some(self.id)
             && lo.x >= kept.lo.x
@@ -523,12 +563,20 @@ impl Chain {
             && hi.y <= kept.hi.y;
         if !inside {
             (kept.lo, kept.hi) = query_square(centre, half_width + Self::skin(half_width));
-            self.segments_meeting(kept.lo, kept.hi, &mut kept.segments);
+            self.segments_meeting(kept.lo, kept.hi, kept);
+            kept.centre = centre;
+            out.segments.clear();
+            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+            kept.size = self.size(&out.segments);
             kept.chain = Some(self.id);
+        } else {
+            out.segments.clear();
+            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
         }
-        out.clear();
-        out.extend(kept.segments.iter().map(|k| k.near(centre)));
-        side_margin(out, centre, self.snap)
+        out.blocks.clear();
+        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        let size = (kept.size + 2.0 * l1(centre - kept.centre)) * (1.0 + 1e-9);
+        out.side_margin = side_margin(size, centre, self.snap);
     }
 
     /// How much larger than a query's square of half-side `half_width` the kept one is
@@ -538,13 +586,18 @@ impl Chain {
         half_width * Self::SKIN_PER_HALF_WIDTH
     }
 
-    /// [`Chain::skin`] per half-width of the query (measured on W2: see `BENCHMARKS.md`).
-    const SKIN_PER_HALF_WIDTH: f64 = 1.0 / 16.0;
+    /// [`Chain::skin`] per half-width of the query. Measured on W2 (`Crowd::step`'s
+    /// instructions over 1 000 steps, a ring's half-width ≈ 12, its robot moving 0.012 a
+    /// step): 7 527·10⁶ at 1/6, 7 426 at 1/16, **7 403 at 1/32**, 7 409 at 1/64.
+    const SKIN_PER_HALF_WIDTH: f64 = 1.0 / 32.0;
 
-    /// Replaces `out` with the segments whose BVH leaf box meets the box from `lo` to `hi`
-    /// (parry's inclusive test), in the grid's order, each cell's a block.
-    fn segments_meeting(&self, lo: Vec2, hi: Vec2, out: &mut Vec<KeptSegment>) {
+    /// Replaces `kept`'s segments and blocks with the segments whose BVH leaf box meets the
+    /// box from `lo` to `hi` (parry's inclusive test), in the grid's order, each cell's a
+    /// block.
+    fn segments_meeting(&self, lo: Vec2, hi: Vec2, kept: &mut KeptNear) {
+        let (out, blocks) = (&mut kept.segments, &mut kept.blocks);
         out.clear();
+        blocks.clear();
         let query = BvhNode::leaf(Aabb::new(to_parry(lo), to_parry(hi)), 0);
         let grid = &self.grid;
         let (c0, r0) = grid.cell_coordinates(lo);
@@ -564,21 +617,22 @@ impl Chain {
                     .filter(|(_, b)| first && BvhNode::leaf(*b, 0).intersects(&query))
                 {
                     if e.column as usize != column {
-                        grid.close_block(out, head, column, row);
+                        grid.close_block(out, blocks, head, column, row);
                         (head, column) = (out.len(), e.column as usize);
                     }
                     out.push(s.kept(e.segment));
                 }
             }
-            grid.close_block(out, head, column, row);
+            grid.close_block(out, blocks, head, column, row);
         }
     }
 
     /// `Chain::segments_near` by a traversal of the BVH (what the grid replaces), in the
     /// traversal's order.
     #[cfg(test)]
-    pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
-        out.clear();
+    pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
+        out.segments.clear();
+        out.blocks.clear();
         let h = Vector::new(half_width, half_width);
         let query = BvhNode::leaf(Aabb::new(to_parry(centre) - h, to_parry(centre) + h), 0);
         self.polyline.bvh().traverse(|node| {
@@ -587,15 +641,12 @@ impl Chain {
             }
             if let Some(i) = node.leaf_data() {
                 // Each its own block, never skipped whole.
-                let kept = KeptSegment { block: 1, ..Segment::of(&self.polyline, i).kept(i) };
-                out.push(NearSegment {
-                    block_centre: Vec2::ZERO,
-                    block_reach: f64::INFINITY,
-                    ..kept.near(centre)
-                });
+                out.segments.push(Segment::of(&self.polyline, i).kept(i).near(centre));
+                out.blocks.push(NearBlock { len: 1, centre: Vec2::ZERO, reach: f64::INFINITY });
             }
             TraversalAction::Continue
         });
+        out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
     }
 
     /// Half-side, length units, of a square around a ray origin that meets every BVH leaf box
@@ -613,8 +664,8 @@ impl Chain {
     ///
     /// `near` must hold every segment whose leaf box meets the square of half-side
     /// [`Chain::near_half_width`]`(origin, max_range)` around `origin` (more do no harm),
-    /// re-centred on `origin` ([`Chain::segments_near_kept`]), and `side_margin` be
-    /// [`side_margin`] of them (or more).
+    /// re-centred on `origin`, with a margin of at least their [`side_margin`]
+    /// ([`Chain::segments_near_kept`]).
     ///
     /// Why it is exact. parry's traversal ([`parry2d_f64::partitioning::Bvh::find_best`]) keeps
     /// the least `t` below the running best (from `limit`) among the leaves it visits, and visits
@@ -639,34 +690,34 @@ impl Chain {
     /// entry: `None`, the full cast.
     ///
     /// A block of `near` (a cell's segments, [`Chain::segments_meeting`]) is skipped whole when
-    /// `|d × c| > ρ + margin`, `c` its `block_centre` and `ρ` its `block_reach`: its segments'
-    /// ends `p` (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` (`block_reach` says why), so the
+    /// `|d × c| > ρ + margin`, `c` its centre and `ρ` its reach: its segments' ends `p`
+    /// (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` ([`KeptBlock::near`] says why), so the
     /// exact `d × p = d × c + d × (p − c)` is beyond `margin` on the same side by more than
     /// `10⁻¹²ρ` less the roundings of the two crosses (a few `ε` of `|c| + ρ`, far below the
     /// `10⁻¹²(|c|₁ + ρ)` also in `ρ`): each of its segments would be skipped by the side test,
     /// one by one (tested: `blocks_are_skipped_only_where_their_segments_are`).
     pub(super) fn cast_ray_among(
         &self,
-        near: &[NearSegment],
-        side_margin: f64,
+        near: &NearList,
         origin: Vec2,
         dir: Vec2,
         max_range: f64,
     ) -> Option<Option<f64>> {
         let snap = self.snap;
+        let side_margin = near.side_margin;
         let start = origin - dir * snap;
         let limit = max_range + 2.0 * snap;
-        let mut best: Option<(f64, &NearSegment)> = None;
-        let mut rest = near;
-        while let Some(head) = rest.first() {
-            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+        let mut best: Option<(f64, u32)> = None;
+        let mut rest = &near.segments[..];
+        for block in &near.blocks {
+            let (segments, after) = rest.split_at((block.len as usize).min(rest.len()));
             rest = after;
             // The whole block beyond the margin on one side of the ray's line: each of its
             // segments would be skipped below.
-            if dir.cross(head.block_centre).abs() > head.block_reach + side_margin {
+            if dir.cross(block.centre).abs() > block.reach + side_margin {
                 continue;
             }
-            for s in block {
+            for s in segments {
                 // Both ends beyond the margin on one side of the ray's line: `ray_segment`
                 // misses (see `side_margin`), so skip its divisions.
                 let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
@@ -677,13 +728,13 @@ impl Chain {
                 if let Some(t) = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, snap)
                     && t < best.map_or(limit, |(b, _)| b)
                 {
-                    best = Some((t, s));
+                    best = Some((t, s.index));
                 }
             }
         }
-        let Some((t, s)) = best else { return Some(None) };
+        let Some((t, index)) = best else { return Some(None) };
         let ray = Ray::new(to_parry(start), to_parry(dir));
-        let g = self.grid.segments.get(s.index as usize)?.1.cast_local_ray(&ray, limit, true)?;
+        let g = self.grid.segments.get(index as usize)?.1.cast_local_ray(&ray, limit, true)?;
         if g > t {
             return None;
         }
@@ -772,18 +823,20 @@ mod tests {
             let (a, b) = chain.segment(s.index);
             [a.x, a.y, b.x, b.y].map(f64::to_bits)
         };
-        let (mut grid, mut bvh) = (Vec::new(), Vec::new());
+        let (mut grid, mut bvh) = (NearList::default(), NearList::default());
         chain.segments_near(centre, half_width, &mut grid);
         chain.segments_near_by_bvh(centre, half_width, &mut bvh);
         let same_fields = |s: &NearSegment, list: &[NearSegment]| {
             list.iter().any(|t| {
                 key(s) == key(t)
-                    && [s.e_l1, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
-                        == [t.e_l1, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
+                    && [s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
+                        == [t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
                     && s.index == t.index
             })
         };
-        assert!(grid.iter().all(|s| same_fields(s, &bvh)), "{centre:?} {half_width}");
+        assert!(grid.segments.iter().all(|s| same_fields(s, &bvh.segments)), "{centre:?} {half_width}");
+        assert_eq!(grid.blocks.iter().map(|b| b.len as usize).sum::<usize>(), grid.segments.len());
+        let (grid, bvh) = (grid.segments, bvh.segments);
         let (mut g, mut b): (Vec<_>, Vec<_>) =
             (grid.iter().map(key).collect(), bvh.iter().map(key).collect());
         g.sort_unstable();
@@ -823,15 +876,15 @@ mod tests {
     /// Whether the block test of `cast_ray_among` skips only blocks whose every segment the
     /// side test skips, for a ray from `centre` along `dir`; returns how many blocks it skipped.
     fn blocks_skip_only_skipped_segments(chain: &Chain, centre: Vec2, dir: Vec2, range: f64) -> usize {
-        let mut near = Vec::new();
+        let mut near = NearList::default();
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
-        let margin = side_margin(&near, centre, chain.snap());
-        let mut rest = &near[..];
+        let margin = near.side_margin;
+        let mut rest = &near.segments[..];
         let mut skipped = 0;
-        while let Some(head) = rest.first() {
-            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+        for head in &near.blocks {
+            let (block, after) = rest.split_at(head.len as usize);
             rest = after;
-            if dir.cross(head.block_centre).abs() > head.block_reach + margin {
+            if dir.cross(head.centre).abs() > head.reach + margin {
                 skipped += 1;
                 for s in block {
                     let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
@@ -910,29 +963,31 @@ mod tests {
     /// the kept list was reused (no search).
     fn kept_query(chain: &Chain, centre: Vec2, half_width: f64, kept: &mut KeptNear) -> bool {
         let before = (kept.chain, kept.lo, kept.hi);
-        let mut near = Vec::new();
-        let margin = chain.segments_near_kept(centre, half_width, kept, &mut near);
+        let mut near = NearList::default();
+        chain.segments_near_kept(centre, half_width, kept, &mut near);
         let reused = before == (kept.chain, kept.lo, kept.hi) && before.0.is_some();
-        let mut fresh = Vec::new();
+        let mut fresh = NearList::default();
         chain.segments_near(centre, half_width, &mut fresh);
-        let fields = |s: &NearSegment| (s.index, [s.e_l1, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits));
-        let mut listed: Vec<_> = near.iter().map(fields).collect();
+        let fields = |s: &NearSegment| (s.index, [s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits));
+        let mut listed: Vec<_> = near.segments.iter().map(fields).collect();
         listed.sort_unstable();
         let count = listed.len();
         listed.dedup_by_key(|f| f.0);
         assert_eq!(listed.len(), count, "a segment listed twice");
-        for s in &fresh {
+        for s in &fresh.segments {
             assert!(listed.binary_search(&fields(s)).is_ok(), "{centre:?} {half_width}: {} missing", s.index);
         }
-        assert!(margin >= side_margin(&fresh, centre, chain.snap()));
+        assert!(near.side_margin >= fresh.side_margin);
+        assert!(near.side_margin >= side_margin(chain.size(&near.segments), centre, chain.snap()));
         // Its blocks cover the list, each within its cell's reach.
-        let mut rest = &near[..];
-        while let Some(head) = rest.first() {
-            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+        assert_eq!(near.blocks.iter().map(|b| b.len as usize).sum::<usize>(), near.segments.len());
+        let mut rest = &near.segments[..];
+        for head in &near.blocks {
+            let (block, after) = rest.split_at(head.len as usize);
             rest = after;
             for s in block {
                 for p in [s.pa, s.pb] {
-                    assert!((p - head.block_centre).norm() <= head.block_reach);
+                    assert!((p - head.centre).norm() <= head.reach);
                 }
             }
         }
@@ -1002,7 +1057,7 @@ mod tests {
                 }
             }
         }
-        assert!(reused >= 2900, "{reused}");
+        assert!(reused >= 2700, "{reused}");
         assert!(on_edge >= 20, "{on_edge}");
     }
 
