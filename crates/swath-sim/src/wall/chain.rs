@@ -710,7 +710,7 @@ impl Chain {
         let mut best: Option<(f64, u32)> = None;
         let mut rest = &near.segments[..];
         for block in &near.blocks {
-            let (segments, after) = rest.split_at((block.len as usize).min(rest.len()));
+            let Some((segments, after)) = rest.split_at_checked(block.len as usize) else { break };
             rest = after;
             // The whole block beyond the margin on one side of the ray's line: each of its
             // segments would be skipped below.
