@@ -7,6 +7,8 @@
 //! epsilon, which misses short segments hit at a grazing angle; its BVH traversal also keeps
 //! only hits strictly closer than the range.)
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use parry2d_f64::bounding_volume::Aabb;
 use parry2d_f64::math::Vector;
 use parry2d_f64::partitioning::{BvhNode, TraversalAction};
@@ -41,18 +43,75 @@ impl Segment {
         Segment { a, b, e, parallel: parallel_tolerance(e), e_l1: e.x.abs() + e.y.abs() }
     }
 
-    /// As a [`NearSegment`] of a query round `centre`, with index `index` (in no block).
-    fn near(&self, index: u32, centre: Vec2) -> NearSegment {
-        NearSegment {
-            pa: self.a - centre,
-            pb: self.b - centre,
-            e_l1: self.e_l1,
-            index,
-            block: 0,
-            block_centre: Vec2::ZERO,
-            block_reach: f64::INFINITY,
+    /// As a [`KeptSegment`] with index `index`.
+    fn kept(&self, index: u32) -> KeptSegment {
+        KeptSegment { a: self.a, b: self.b, index }
+    }
+}
+
+/// A segment of a [`KeptNear`] list: a [`NearSegment`] before the query's centre is taken off.
+#[derive(Debug, Clone, Copy)]
+struct KeptSegment {
+    a: Vec2,
+    b: Vec2,
+    /// [`NearSegment::index`].
+    index: u32,
+}
+
+impl KeptSegment {
+    /// As a [`NearSegment`] of a query round `centre`: the operations of a list found from
+    /// `centre` itself on the same values, so the same bits.
+    fn near(&self, centre: Vec2) -> NearSegment {
+        NearSegment { pa: self.a - centre, pb: self.b - centre, index: self.index }
+    }
+}
+
+/// A block of a [`KeptNear`] list: the segments found in one cell of the grid.
+#[derive(Debug, Clone, Copy)]
+struct KeptBlock {
+    /// How many (the next ones of the list).
+    len: u32,
+    /// The cell's centre (world frame) and [`SegmentGrid::radius`], length units.
+    cell_centre: Vec2,
+    cell_radius: f64,
+}
+
+impl KeptBlock {
+    /// As a [`NearBlock`] of a query round `centre`.
+    ///
+    /// The block's segments' ends lie within the cell's radius of its centre, and `pa`, `pb`
+    /// and the block's centre are each within an ulp of their exact differences with `centre`
+    /// (a difference rounds to within ε of its value): covered by the 10⁻¹² of them in the
+    /// reach.
+    fn near(&self, centre: Vec2) -> NearBlock {
+        let c = self.cell_centre - centre;
+        let radius = self.cell_radius;
+        NearBlock {
+            len: self.len,
+            centre: c,
+            reach: radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius),
         }
     }
+}
+
+/// The segments near a point kept across queries ([`Chain::segments_near_kept`]): those whose
+/// BVH leaf box meets a square somewhat larger than a query needs, found once and re-centred
+/// on each later query whose square lies inside it.
+#[derive(Debug, Clone, Default)]
+pub(super) struct KeptNear {
+    /// The [`Chain::id`] of the chain they were found on (`None`: nothing kept).
+    chain: Option<u64>,
+    /// The square's lower and upper corners, exactly as the search tested boxes against them.
+    lo: Vec2,
+    hi: Vec2,
+    /// The centre they were found from, and the [`side_margin`] size of the segments seen
+    /// from it (the largest `|pa|₁ + |pb|₁ + |e|₁` as [`Chain::size`] computes it).
+    centre: Vec2,
+    size: f64,
+    /// Every segment whose leaf box meets the square, in the grid's order, …
+    segments: Vec<KeptSegment>,
+    /// … in blocks, which cover it.
+    blocks: Vec<KeptBlock>,
 }
 
 /// A segment of a chain near some point: what the side test of [`Chain::cast_ray_among`] reads
@@ -63,22 +122,36 @@ pub(super) struct NearSegment {
     /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
     pa: Vec2,
     pb: Vec2,
-    /// The segment's `|e.x| + |e.y|` ([`Segment::e_l1`]).
-    e_l1: f64,
     /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
     index: u32,
-    /// When this segment begins a block of a [`Chain::segments_near`] list: the block's
-    /// length (this segment and the next `block − 1`), else 0 (in the middle of a block).
-    block: u32,
-    /// The centre of the block's cell less the query's centre, and a bound on how far every
-    /// end (`pa`, `pb`) of the block's segments lies from it (its rounding included), length
-    /// units: see [`Chain::cast_ray_among`].
-    block_centre: Vec2,
-    block_reach: f64,
 }
 
-/// A distance from a ray's line beyond which, when both ends of a segment of `near` lie on one
-/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray.
+/// A block of a [`NearList`]: segments whose ends lie near a point, so that a ray passing
+/// far from it skips them whole ([`Chain::cast_ray_among`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearBlock {
+    /// How many segments (the next ones of the list).
+    len: u32,
+    /// The point (a cell's centre) less the query's centre, and a bound on how far every end
+    /// (`pa`, `pb`) of the block's segments lies from it (its rounding included), length
+    /// units: see [`Chain::cast_ray_among`].
+    centre: Vec2,
+    reach: f64,
+}
+
+/// The segments of a chain near a query's centre, in blocks, with their [`side_margin`]: what
+/// [`Chain::cast_ray_among`] reads ([`Chain::segments_near_kept`] makes it).
+#[derive(Debug, Clone, Default)]
+pub(super) struct NearList {
+    segments: Vec<NearSegment>,
+    /// They cover `segments`, in order.
+    blocks: Vec<NearBlock>,
+    side_margin: f64,
+}
+
+/// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
+/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray; `size`
+/// is at least the largest `|pa|₁ + |pb|₁ + |e|₁` of the list's segments ([`Chain::size`]).
 ///
 /// Why. With `α = d × (a − s)` and `β = d × (b − s)` as `ray_segment` rounds them (`s` the
 /// start), its parallel branch misses when `|α| > snap`, and its other branch computes
@@ -86,26 +159,33 @@ pub(super) struct NearSegment {
 /// above 1 by `min(|α|, |β|)/|α − β|`, which exceeds the slack `1e-12` once `min(|α|, |β|)`
 /// exceeds `1e-12·|e| + 2|η|`. Every rounding here (of `a − s`, `a − centre`, the crosses,
 /// `s` itself) is a few ulps of the lengths involved, all within the sum bounded below;
-/// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch.
-pub(super) fn side_margin(near: &[NearSegment], centre: Vec2, snap: f64) -> f64 {
-    let l1 = |v: Vec2| v.x.abs() + v.y.abs();
-    let size = near.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + s.e_l1));
+/// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch. A larger
+/// `size` makes a larger margin, which only skips less.
+fn side_margin(size: f64, centre: Vec2, snap: f64) -> f64 {
     1e-11 * (size + l1(centre) + snap + 1.0) + 3.0 * snap
+}
+
+/// `|v.x| + |v.y|`.
+fn l1(v: Vec2) -> f64 {
+    v.x.abs() + v.y.abs()
 }
 
 /// A polyline, open or closed, with at least one segment and no zero-length segment.
 #[derive(Debug, Clone)]
 pub(super) struct Chain {
+    /// Distinct for every chain [`Chain::new`] builds (a clone, the same segments, shares it):
+    /// what a [`KeptNear`] list was found on.
+    id: u64,
     polyline: Polyline,
     closed: bool,
     /// On-wall band, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
-    /// The BVH's leaf boxes on a grid, for [`Chain::segments_near`].
+    /// The BVH's leaf boxes on a grid, for [`Chain::segments_meeting`].
     grid: SegmentGrid,
 }
 
 /// The leaf boxes of a chain's BVH on a uniform grid, so that the segments whose box meets a
-/// square ([`Chain::segments_near`]) are found in a few runs of one array instead of by a
+/// square ([`Chain::segments_meeting`]) are found in a few runs of one array instead of by a
 /// traversal of the BVH.
 ///
 /// A segment is listed in every cell its box meets, and a query reports it only from the first
@@ -249,20 +329,22 @@ impl SegmentGrid {
         self.origin + Vec2::new(column as f64 + 0.5, row as f64 + 0.5) * self.cell
     }
 
-    /// Makes `out[head..]`, the segments found in the cell at `column` and `row` for a query
-    /// round `centre`, a block (nothing when empty).
-    ///
-    /// Their ends lie within the cell's radius of its centre, and `pa`, `pb` and the block's
-    /// centre are each within an ulp of their exact differences with `centre` (a difference
-    /// rounds to within ε of its value): covered by 10⁻¹² of them.
-    fn close_block(&self, out: &mut [NearSegment], head: usize, column: usize, row: usize, centre: Vec2) {
-        let len = out.len().saturating_sub(head);
-        if let Some(s) = out.get_mut(head) {
-            let c = self.cell_centre(column, row) - centre;
-            let radius = self.radius[row * self.columns + column];
-            s.block = len as u32;
-            s.block_centre = c;
-            s.block_reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius);
+    /// Makes `segments[head..]`, the segments found in the cell at `column` and `row`, a block
+    /// of `blocks` (nothing when empty).
+    fn close_block(
+        &self,
+        segments: &[KeptSegment],
+        blocks: &mut Vec<KeptBlock>,
+        head: usize,
+        column: usize,
+        row: usize,
+    ) {
+        if head < segments.len() {
+            blocks.push(KeptBlock {
+                len: (segments.len() - head) as u32,
+                cell_centre: self.cell_centre(column, row),
+                cell_radius: self.radius[row * self.columns + column],
+            });
         }
     }
 
@@ -277,6 +359,12 @@ impl SegmentGrid {
     fn cell_range(&self, b: &Aabb) -> ((usize, usize), (usize, usize)) {
         (self.cell_coordinates(from_parry(b.mins)), self.cell_coordinates(from_parry(b.maxs)))
     }
+}
+
+/// The lower and upper corners of the square of half-side `half_width` round `centre`.
+fn query_square(centre: Vec2, half_width: f64) -> (Vec2, Vec2) {
+    let h = Vector::new(half_width, half_width);
+    (from_parry(to_parry(centre) - h), from_parry(to_parry(centre) + h))
 }
 
 fn to_parry(v: Vec2) -> Vector {
@@ -365,7 +453,15 @@ impl Chain {
             }
             TraversalAction::Continue
         });
-        Chain { polyline, closed, snap: ON_WALL_RELATIVE * scale, grid: SegmentGrid::new(segments, boxes) }
+        static NEXT_ID: AtomicU64 = AtomicU64::new(0);
+        let id = NEXT_ID.fetch_add(1, Ordering::Relaxed);
+        Chain {
+            id,
+            polyline,
+            closed,
+            snap: ON_WALL_RELATIVE * scale,
+            grid: SegmentGrid::new(segments, boxes),
+        }
     }
 
     pub(super) fn is_closed(&self) -> bool {
@@ -373,6 +469,7 @@ impl Chain {
     }
 
     /// The on-wall band, length units.
+    #[cfg(test)]
     pub(super) fn snap(&self) -> f64 {
         self.snap
     }
@@ -409,14 +506,102 @@ impl Chain {
     /// Replaces `out` with the segments whose BVH leaf box meets the square of half-side
     /// `half_width` around `centre` (length units; parry's inclusive box test), in the grid's
     /// order: the set the BVH's traversal finds ([`SegmentGrid`] says why).
-    pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
+    #[cfg(test)]
+    pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
+        let (lo, hi) = query_square(centre, half_width);
+        let mut kept = KeptNear::default();
+        self.segments_meeting(lo, hi, &mut kept);
+        out.segments.clear();
+        out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+        out.blocks.clear();
+        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
+    }
+
+    /// The largest `|pa|₁ + |pb|₁ + |e|₁` of `segments`, for [`side_margin`].
+    fn size(&self, segments: &[NearSegment]) -> f64 {
+        let e_l1 =
+            |s: &NearSegment| self.grid.segments.get(s.index as usize).map_or(f64::INFINITY, |(g, _)| g.e_l1);
+        segments.iter().fold(0.0f64, |m, s| m.max(l1(s.pa) + l1(s.pb) + e_l1(s)))
+    }
+
+    /// Makes `out` the segments whose leaf box meets the square of half-side `half_width`
+    /// around `centre`, or more (see below), through `kept`: what [`Chain::cast_ray_among`]
+    /// needs for rays from `centre` (finite, as `half_width`).
+    ///
+    /// `kept` holds the segments whose box meets a square larger by a skin, found from the
+    /// centre of an earlier query; while this query's square lies inside that one, corner by
+    /// corner as the box tests compute them, every box that meets this square (`b₀ ≤ q₁ ≤ Q₁`,
+    /// `Q₀ ≤ q₀ ≤ b₁` on each axis) meets the kept one: the kept segments are a superset of
+    /// this query's, and only their differences with the new centre are computed afresh
+    /// ([`KeptSegment::near`], [`KeptBlock::near`]: each has the bits a fresh search would
+    /// give it). Otherwise (another chain, a square reaching out of it) the square of
+    /// half-side `half_width + skin` round `centre` is searched and kept; it holds the query's
+    /// square, rounding being monotone.
+    ///
+    /// The extra segments change no answer of [`Chain::cast_ray_among`] (its proof needs only
+    /// that its list holds every leaf the traversal can visit), nor do the list's order and
+    /// blocks (see there).
+    ///
+    /// The margin's size: `(S₀ + 2|c − c₀|₁)(1 + 10⁻⁹)`, `S₀` the kept size seen from the
+    /// kept centre `c₀`. Exactly, `|a − c|₁ ≤ |a − c₀|₁ + |c − c₀|₁` for each end; the
+    /// computed sums and differences are within a factor `(1 + ε)^10` of exact ones, far
+    /// inside `1 + 10⁻⁹`: at least [`Chain::size`] of the list from `c` (a larger margin only
+    /// skips less).
+    pub(super) fn segments_near_kept(
+        &self,
+        centre: Vec2,
+        half_width: f64,
+        kept: &mut KeptNear,
+        out: &mut NearList,
+    ) {
+        let (lo, hi) = query_square(centre, half_width);
+        let inside = kept.chain == Some(self.id)
+            && lo.x >= kept.lo.x
+            && lo.y >= kept.lo.y
+            && hi.x <= kept.hi.x
+            && hi.y <= kept.hi.y;
+        if !inside {
+            (kept.lo, kept.hi) = query_square(centre, half_width + Self::skin(half_width));
+            self.segments_meeting(kept.lo, kept.hi, kept);
+            kept.centre = centre;
+            out.segments.clear();
+            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+            kept.size = self.size(&out.segments);
+            kept.chain = Some(self.id);
+        } else {
+            out.segments.clear();
+            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+        }
+        out.blocks.clear();
+        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        let size = (kept.size + 2.0 * l1(centre - kept.centre)) * (1.0 + 1e-9);
+        out.side_margin = side_margin(size, centre, self.snap);
+    }
+
+    /// How much larger than a query's square of half-side `half_width` the kept one is
+    /// ([`Chain::segments_near_kept`]), length units: larger, more segments a ray tests;
+    /// smaller, more searches.
+    fn skin(half_width: f64) -> f64 {
+        half_width * Self::SKIN_PER_HALF_WIDTH
+    }
+
+    /// [`Chain::skin`] per half-width of the query. Measured on W2 (`Crowd::step`'s
+    /// instructions over 1 000 steps, a ring's half-width ≈ 12, its robot moving 0.012 a
+    /// step): 7 527·10⁶ at 1/6, 7 426 at 1/16, **7 403 at 1/32**, 7 409 at 1/64.
+    const SKIN_PER_HALF_WIDTH: f64 = 1.0 / 32.0;
+
+    /// Replaces `kept`'s segments and blocks with the segments whose BVH leaf box meets the
+    /// box from `lo` to `hi` (parry's inclusive test), in the grid's order, each cell's a
+    /// block.
+    fn segments_meeting(&self, lo: Vec2, hi: Vec2, kept: &mut KeptNear) {
+        let (out, blocks) = (&mut kept.segments, &mut kept.blocks);
         out.clear();
-        let h = Vector::new(half_width, half_width);
-        let (lo, hi) = (to_parry(centre) - h, to_parry(centre) + h);
-        let query = BvhNode::leaf(Aabb::new(lo, hi), 0);
+        blocks.clear();
+        let query = BvhNode::leaf(Aabb::new(to_parry(lo), to_parry(hi)), 0);
         let grid = &self.grid;
-        let (c0, r0) = grid.cell_coordinates(from_parry(lo));
-        let (c1, r1) = grid.cell_coordinates(from_parry(hi));
+        let (c0, r0) = grid.cell_coordinates(lo);
+        let (c1, r1) = grid.cell_coordinates(hi);
         for row in r0..=r1 {
             // A row's cells c0..=c1 are one run of `entries`, cell after cell; each cell's
             // segments found make a block.
@@ -432,21 +617,22 @@ impl Chain {
                     .filter(|(_, b)| first && BvhNode::leaf(*b, 0).intersects(&query))
                 {
                     if e.column as usize != column {
-                        grid.close_block(out, head, column, row, centre);
+                        grid.close_block(out, blocks, head, column, row);
                         (head, column) = (out.len(), e.column as usize);
                     }
-                    out.push(s.near(e.segment, centre));
+                    out.push(s.kept(e.segment));
                 }
             }
-            grid.close_block(out, head, column, row, centre);
+            grid.close_block(out, blocks, head, column, row);
         }
     }
 
-    /// [`Chain::segments_near`] by a traversal of the BVH (what the grid replaces), in the
+    /// `Chain::segments_near` by a traversal of the BVH (what the grid replaces), in the
     /// traversal's order.
     #[cfg(test)]
-    pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut Vec<NearSegment>) {
-        out.clear();
+    pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
+        out.segments.clear();
+        out.blocks.clear();
         let h = Vector::new(half_width, half_width);
         let query = BvhNode::leaf(Aabb::new(to_parry(centre) - h, to_parry(centre) + h), 0);
         self.polyline.bvh().traverse(|node| {
@@ -455,10 +641,12 @@ impl Chain {
             }
             if let Some(i) = node.leaf_data() {
                 // Each its own block, never skipped whole.
-                out.push(NearSegment { block: 1, ..Segment::of(&self.polyline, i).near(i, centre) });
+                out.segments.push(Segment::of(&self.polyline, i).kept(i).near(centre));
+                out.blocks.push(NearBlock { len: 1, centre: Vec2::ZERO, reach: f64::INFINITY });
             }
             TraversalAction::Continue
         });
+        out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
     }
 
     /// Half-side, length units, of a square around a ray origin that meets every BVH leaf box
@@ -476,8 +664,8 @@ impl Chain {
     ///
     /// `near` must hold every segment whose leaf box meets the square of half-side
     /// [`Chain::near_half_width`]`(origin, max_range)` around `origin` (more do no harm),
-    /// found from `origin` by [`Chain::segments_near`], and `side_margin` be [`side_margin`] of
-    /// them (or more).
+    /// re-centred on `origin`, with a margin of at least their [`side_margin`]
+    /// ([`Chain::segments_near_kept`]).
     ///
     /// Why it is exact. parry's traversal ([`parry2d_f64::partitioning::Bvh::find_best`]) keeps
     /// the least `t` below the running best (from `limit`) among the leaves it visits, and visits
@@ -492,35 +680,44 @@ impl Chain {
     /// nearest hit lies outside its own box (rounding, or the vertex slack past an end) is the
     /// traversal order needed, and this answers `None`.
     ///
-    /// A block of `near` (a cell's segments, [`Chain::segments_near`]) is skipped whole when
-    /// `|d × c| > ρ + margin`, `c` its `block_centre` and `ρ` its `block_reach`: its segments'
-    /// ends `p` (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` (`block_reach` says why), so the
+    /// Nothing here uses more of `near` than that it holds every visited leaf, so segments
+    /// beyond the square (a kept list, [`Chain::segments_near_kept`]) change no answer, nor
+    /// does the order in which `near` lists them: of equal hits the first listed is kept, and
+    /// the order decides only whether its box passes the check (else `None`: the full cast,
+    /// whose answer is the same value); equal values are equal bits but for ±0, which
+    /// [`Chain::finish_cast`] both turns into `+0` (a hit within `snap` of the start). An extra
+    /// segment kept as the best has a box that misses the square, so `g ≥ limit > t` or no
+    /// entry: `None`, the full cast.
+    ///
+    /// A block of `near` (a cell's segments, [`Chain::segments_meeting`]) is skipped whole when
+    /// `|d × c| > ρ + margin`, `c` its centre and `ρ` its reach: its segments' ends `p`
+    /// (`pa`, `pb`) have `|p − c| ≤ ρ/(1 + 10⁻¹²)` ([`KeptBlock::near`] says why), so the
     /// exact `d × p = d × c + d × (p − c)` is beyond `margin` on the same side by more than
     /// `10⁻¹²ρ` less the roundings of the two crosses (a few `ε` of `|c| + ρ`, far below the
     /// `10⁻¹²(|c|₁ + ρ)` also in `ρ`): each of its segments would be skipped by the side test,
     /// one by one (tested: `blocks_are_skipped_only_where_their_segments_are`).
     pub(super) fn cast_ray_among(
         &self,
-        near: &[NearSegment],
-        side_margin: f64,
+        near: &NearList,
         origin: Vec2,
         dir: Vec2,
         max_range: f64,
     ) -> Option<Option<f64>> {
         let snap = self.snap;
+        let side_margin = near.side_margin;
         let start = origin - dir * snap;
         let limit = max_range + 2.0 * snap;
-        let mut best: Option<(f64, &NearSegment)> = None;
-        let mut rest = near;
-        while let Some(head) = rest.first() {
-            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+        let mut best: Option<(f64, u32)> = None;
+        let mut rest = &near.segments[..];
+        for block in &near.blocks {
+            let Some((segments, after)) = rest.split_at_checked(block.len as usize) else { break };
             rest = after;
             // The whole block beyond the margin on one side of the ray's line: each of its
             // segments would be skipped below.
-            if dir.cross(head.block_centre).abs() > head.block_reach + side_margin {
+            if dir.cross(block.centre).abs() > block.reach + side_margin {
                 continue;
             }
-            for s in block {
+            for s in segments {
                 // Both ends beyond the margin on one side of the ray's line: `ray_segment`
                 // misses (see `side_margin`), so skip its divisions.
                 let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
@@ -531,13 +728,13 @@ impl Chain {
                 if let Some(t) = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, snap)
                     && t < best.map_or(limit, |(b, _)| b)
                 {
-                    best = Some((t, s));
+                    best = Some((t, s.index));
                 }
             }
         }
-        let Some((t, s)) = best else { return Some(None) };
+        let Some((t, index)) = best else { return Some(None) };
         let ray = Ray::new(to_parry(start), to_parry(dir));
-        let g = self.grid.segments.get(s.index as usize)?.1.cast_local_ray(&ray, limit, true)?;
+        let g = self.grid.segments.get(index as usize)?.1.cast_local_ray(&ray, limit, true)?;
         if g > t {
             return None;
         }
@@ -626,18 +823,20 @@ mod tests {
             let (a, b) = chain.segment(s.index);
             [a.x, a.y, b.x, b.y].map(f64::to_bits)
         };
-        let (mut grid, mut bvh) = (Vec::new(), Vec::new());
+        let (mut grid, mut bvh) = (NearList::default(), NearList::default());
         chain.segments_near(centre, half_width, &mut grid);
         chain.segments_near_by_bvh(centre, half_width, &mut bvh);
         let same_fields = |s: &NearSegment, list: &[NearSegment]| {
             list.iter().any(|t| {
                 key(s) == key(t)
-                    && [s.e_l1, s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
-                        == [t.e_l1, t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
+                    && [s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits)
+                        == [t.pa.x, t.pa.y, t.pb.x, t.pb.y].map(f64::to_bits)
                     && s.index == t.index
             })
         };
-        assert!(grid.iter().all(|s| same_fields(s, &bvh)), "{centre:?} {half_width}");
+        assert!(grid.segments.iter().all(|s| same_fields(s, &bvh.segments)), "{centre:?} {half_width}");
+        assert_eq!(grid.blocks.iter().map(|b| b.len as usize).sum::<usize>(), grid.segments.len());
+        let (grid, bvh) = (grid.segments, bvh.segments);
         let (mut g, mut b): (Vec<_>, Vec<_>) =
             (grid.iter().map(key).collect(), bvh.iter().map(key).collect());
         g.sort_unstable();
@@ -677,15 +876,15 @@ mod tests {
     /// Whether the block test of `cast_ray_among` skips only blocks whose every segment the
     /// side test skips, for a ray from `centre` along `dir`; returns how many blocks it skipped.
     fn blocks_skip_only_skipped_segments(chain: &Chain, centre: Vec2, dir: Vec2, range: f64) -> usize {
-        let mut near = Vec::new();
+        let mut near = NearList::default();
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
-        let margin = side_margin(&near, centre, chain.snap());
-        let mut rest = &near[..];
+        let margin = near.side_margin;
+        let mut rest = &near.segments[..];
         let mut skipped = 0;
-        while let Some(head) = rest.first() {
-            let (block, after) = rest.split_at((head.block as usize).clamp(1, rest.len()));
+        for head in &near.blocks {
+            let (block, after) = rest.split_at(head.len as usize);
             rest = after;
-            if dir.cross(head.block_centre).abs() > head.block_reach + margin {
+            if dir.cross(head.centre).abs() > head.reach + margin {
                 skipped += 1;
                 for s in block {
                     let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
@@ -755,6 +954,143 @@ mod tests {
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
             for a in angles {
                 blocks_skip_only_skipped_segments(&chain, centre, Vec2::from_angle(a), range);
+            }
+        }
+    }
+
+    /// One query through `kept`: its list holds every segment of a fresh search with the same
+    /// bits (and maybe more, each once), its margin is at least the fresh one; returns whether
+    /// the kept list was reused (no search).
+    fn kept_query(chain: &Chain, centre: Vec2, half_width: f64, kept: &mut KeptNear) -> bool {
+        let before = (kept.chain, kept.lo, kept.hi);
+        let mut near = NearList::default();
+        chain.segments_near_kept(centre, half_width, kept, &mut near);
+        let reused = before == (kept.chain, kept.lo, kept.hi) && before.0.is_some();
+        let mut fresh = NearList::default();
+        chain.segments_near(centre, half_width, &mut fresh);
+        let fields = |s: &NearSegment| (s.index, [s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits));
+        let mut listed: Vec<_> = near.segments.iter().map(fields).collect();
+        listed.sort_unstable();
+        let count = listed.len();
+        listed.dedup_by_key(|f| f.0);
+        assert_eq!(listed.len(), count, "a segment listed twice");
+        for s in &fresh.segments {
+            assert!(listed.binary_search(&fields(s)).is_ok(), "{centre:?} {half_width}: {} missing", s.index);
+        }
+        assert!(near.side_margin >= fresh.side_margin);
+        assert!(near.side_margin >= side_margin(chain.size(&near.segments), centre, chain.snap()));
+        // Its blocks cover the list, each within its cell's reach.
+        assert_eq!(near.blocks.iter().map(|b| b.len as usize).sum::<usize>(), near.segments.len());
+        let mut rest = &near.segments[..];
+        for head in &near.blocks {
+            let (block, after) = rest.split_at(head.len as usize);
+            rest = after;
+            for s in block {
+                for p in [s.pa, s.pb] {
+                    assert!((p - head.centre).norm() <= head.reach);
+                }
+            }
+        }
+        reused
+    }
+
+    /// Centres next to `centre` whose query square's lower x edge, then upper y edge, is the
+    /// kept square's exactly (when some centre rounds to it), an ulp inside and an ulp beyond.
+    fn edge_probes(centre: Vec2, half_width: f64, kept: &KeptNear) -> Vec<(Vec2, bool)> {
+        let mut probes = Vec::new();
+        let mut x = kept.lo.x + half_width;
+        for _ in 0..8 {
+            let lo = query_square(Vec2::new(x, centre.y), half_width).0.x;
+            x = if lo < kept.lo.x {
+                x.next_up()
+            } else if lo > kept.lo.x {
+                x.next_down()
+            } else {
+                break;
+            };
+        }
+        let on = query_square(Vec2::new(x, centre.y), half_width).0.x == kept.lo.x;
+        probes.extend([x.next_down(), x, x.next_up()].map(|x| (Vec2::new(x, centre.y), on)));
+        let mut y = kept.hi.y - half_width;
+        for _ in 0..8 {
+            let hi = query_square(Vec2::new(centre.x, y), half_width).1.y;
+            y = if hi < kept.hi.y {
+                y.next_up()
+            } else if hi > kept.hi.y {
+                y.next_down()
+            } else {
+                break;
+            };
+        }
+        let on = query_square(Vec2::new(centre.x, y), half_width).1.y == kept.hi.y;
+        probes.extend([y.next_up(), y, y.next_down()].map(|y| (Vec2::new(centre.x, y), on)));
+        probes
+    }
+
+    /// W2's wall, a point moving along it as a robot does (0.012 a query, turning), queries of
+    /// a ring's half-width through one kept list, and probes at the kept square's edges: each
+    /// list holds the fresh search's segments with their bits; most queries reuse the kept
+    /// list, and so does a square on its edge exactly.
+    #[test]
+    fn kept_segments_hold_a_fresh_search_on_w2_wall() {
+        let points: Vec<Vec2> = (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect();
+        let chain = Chain::new(&points, true);
+        let mut kept = KeptNear::default();
+        let (mut reused, mut on_edge) = (0, 0);
+        let half_width = chain.near_half_width(Vec2::new(205.0, 0.0), 12.0);
+        for k in 0..3000 {
+            let s = 0.012 / 205.0 * f64::from(k);
+            let r = 205.0 + 3.0 * libm::sin(0.01 * f64::from(k));
+            let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
+            reused += usize::from(kept_query(&chain, centre, half_width, &mut kept));
+            if k % 97 == 0 {
+                let mut probe_kept = kept.clone();
+                for (probe, on) in edge_probes(centre, half_width, &kept) {
+                    let reuse = kept_query(&chain, probe, half_width, &mut probe_kept);
+                    on_edge += usize::from(on && reuse && probe_kept.lo == kept.lo);
+                    probe_kept = kept.clone();
+                }
+            }
+        }
+        assert!(reused >= 2700, "{reused}");
+        assert!(on_edge >= 20, "{on_edge}");
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines, a point moving by random steps (small, as a robot's, and jumps),
+        /// queries of several half-widths through one kept list, and probes at the kept
+        /// square's edges (exactly on, an ulp inside, an ulp beyond): each query's list holds
+        /// the fresh search's segments with their bits.
+        #[test]
+        fn kept_segments_hold_a_fresh_search(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            closed in any::<bool>(),
+            start in (-30.0..30.0f64, -30.0..30.0f64),
+            steps in proptest::collection::vec(
+                (prop_oneof![4 => -0.3..0.3f64, 1 => -10.0..10.0f64], -0.3..0.3f64, 0usize..4, any::<bool>()),
+                1..40,
+            ),
+        ) {
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
+            let chain = Chain::new(&points, closed);
+            let mut kept = KeptNear::default();
+            let mut centre = Vec2::new(start.0, start.1);
+            for (dx, dy, w, probe) in steps {
+                centre = centre + Vec2::new(dx, dy);
+                let half_width = [12.0, 3.0, 12.5, 0.0][w];
+                kept_query(&chain, centre, half_width, &mut kept);
+                if probe {
+                    for (p, _) in edge_probes(centre, half_width, &kept.clone()) {
+                        kept_query(&chain, p, half_width, &mut kept);
+                    }
+                }
             }
         }
     }
