@@ -753,7 +753,8 @@ impl Formation {
         self.sweep_current = false;
         // Taken now, so that a move cut short by an error leaves no bound behind.
         let pair_floor = self.pair_floor.take();
-        let mut longest_move_sq = 0.0_f64;
+        // The box of the computed displacements, for `pair_floor_after`.
+        let mut moves = MoveBox::new();
         // The loop borrows the formation's parts apart, so that its slices are bounds-checked
         // once and their lengths are not reloaded after every store.
         let Formation {
@@ -800,15 +801,10 @@ impl Formation {
             if let Some(c) = coverage {
                 c.sweep(i, from.pose, next);
             }
-            let moved = next.position() - from.pose.position();
-            // (A comparison rather than `f64::max`: the positions are finite, so no NaN.)
-            let move_sq = moved.dot(moved);
-            if move_sq > longest_move_sq {
-                longest_move_sq = move_sq;
-            }
+            moves.add(next.position() - from.pose.position());
             row.pose = next;
         }
-        self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, longest_move_sq));
+        self.pair_floor = pair_floor.map(|floor| pair_floor_after(floor, &moves));
         if let Some(c) = &mut self.coverage {
             c.end_period(t + dt);
         }
@@ -1361,15 +1357,57 @@ fn surely_farther(floor: f64, distance: f64) -> bool {
     floor * (1.0 - 2.0 * DISTANCE_SLACK) > distance
 }
 
-/// The bound on the robots' distances after a move in which none went farther than
-/// `√longest_move_sq` (the squared length of its computed displacement), from the bound `floor`
-/// before it: two robots' distance changes by at most the sum of their moves (the triangle
-/// inequality), here taken at twice the longest; the slack covers the rounding of the
-/// displacements, of the root and of this difference. Negative: no bound worth the name
-/// (every test against it fails).
-fn pair_floor_after(floor: f64, longest_move_sq: f64) -> f64 {
-    let longest = longest_move_sq.sqrt() * (1.0 + DISTANCE_SLACK);
-    (floor - 2.0 * longest) - DISTANCE_SLACK * floor.abs()
+/// The bound on the robots' distances after a move whose computed displacements span the box
+/// `moves`, from the bound `floor` before it: two robots' distance changes by at most the
+/// length of the difference of their moves (the triangle inequality), which is at most the sum
+/// of their lengths and at most the box's diagonal. The box gives both: no displacement is
+/// longer than its farthest corner from the origin (`longest`, taken twice), and no two differ
+/// by more than its diagonal; a formation moving together, as most do, changes its distances
+/// far less than it moves, and the diagonal shows it. The slack covers the rounding of this
+/// difference, of the roots and squares, and of the box's sides: each computed displacement is
+/// within `2⁻⁵³` of the exact one a component, so two exact ones differ by at most their
+/// computed difference plus `2⁻⁵²·longest` a component, and a computed side `hi − lo` is within
+/// `2⁻⁵³` of itself; `DISTANCE_SLACK` (10⁻¹³) of the diagonal and of the longest move covers
+/// these many times over. Negative: no bound worth the name (every test against it fails).
+fn pair_floor_after(floor: f64, moves: &MoveBox) -> f64 {
+    let (lo, hi) = (moves.lo, moves.hi);
+    let corner = Vec2::new((-lo.x).max(hi.x), (-lo.y).max(hi.y));
+    let longest = corner.dot(corner).sqrt() * (1.0 + DISTANCE_SLACK);
+    let spread = hi - lo;
+    let diagonal = spread.dot(spread).sqrt() * (1.0 + DISTANCE_SLACK) + DISTANCE_SLACK * longest;
+    (floor - diagonal.min(2.0 * longest)) - DISTANCE_SLACK * floor.abs()
+}
+
+/// The box of a period's computed displacements, for [`pair_floor_after`]. Empty (its
+/// corners at ±∞ the wrong way round, which `pair_floor_after` takes as no bound) until
+/// [`MoveBox::add`] takes one in.
+#[derive(Debug, Clone, Copy)]
+struct MoveBox {
+    lo: Vec2,
+    hi: Vec2,
+}
+
+impl MoveBox {
+    /// The empty box.
+    fn new() -> MoveBox {
+        MoveBox {
+            lo: Vec2::new(f64::INFINITY, f64::INFINITY),
+            hi: Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        }
+    }
+
+    /// Takes in the displacement `d` (finite). (Comparisons rather than `f64::min` and `max`:
+    /// cheaper, and there is no NaN to skip.)
+    #[inline]
+    fn add(&mut self, d: Vec2) {
+        let pick = |keep: bool, new: f64, old: f64| if keep { new } else { old };
+        (self.lo.x, self.lo.y, self.hi.x, self.hi.y) = (
+            pick(d.x < self.lo.x, d.x, self.lo.x),
+            pick(d.y < self.lo.y, d.y, self.lo.y),
+            pick(d.x > self.hi.x, d.x, self.hi.x),
+            pick(d.y > self.hi.y, d.y, self.hi.y),
+        );
+    }
 }
 
 /// True when `|delta| > distance` for certain, judged on the squared length without a square
@@ -1586,7 +1624,9 @@ mod tests {
         /// The sweep's minimum is the minimum of every pair's `hypot` bit for bit, with robots on
         /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread; and the
         /// bound it leaves, carried through moves, stays below every pair's computed distance
-        /// (std's and libm's `hypot`) after them.
+        /// (std's and libm's `hypot`) after them: moves apart, or together (one displacement for
+        /// all, each robot's own up to 10⁻⁶ of it or none, where the box of the moves is tiny
+        /// and rounding is all that is left of it).
         #[test]
         fn min_pairwise_distance_and_its_floor_hold_over_all_pairs(
             points in proptest::collection::vec((-20i32..20, -6i32..6), 2..30),
@@ -1594,6 +1634,7 @@ mod tests {
             jitter in proptest::collection::vec((-1e-3..1e-3f64, -1e-3..1e-3f64), 30),
             jittered in proptest::bool::ANY,
             moves in proptest::collection::vec(proptest::collection::vec((-0.05..0.05f64, -0.05..0.05f64), 30), 0..4),
+            together in proptest::option::of((-0.05..0.05f64, -0.05..0.05f64, prop_oneof![Just(0.0), Just(1e-9), Just(1e-6)])),
         ) {
             let mut rows: Vec<RobotRow> = points
                 .iter()
@@ -1620,14 +1661,17 @@ mod tests {
             prop_assert_eq!(least.to_bits(), exact.to_bits());
             let mut floor = least * (1.0 - DISTANCE_SLACK);
             for step in &moves {
-                let mut longest_move_sq = 0.0_f64;
+                let mut moves = MoveBox::new();
                 for (r, &(dx, dy)) in rows.iter_mut().zip(step) {
+                    let (dx, dy) = match together {
+                        Some((x, y, own)) => (x + own * dx, y + own * dy),
+                        None => (dx, dy),
+                    };
                     let next = Pose::new(r.pose.x + dx, r.pose.y + dy, 0.0);
-                    let moved = next.position() - r.pose.position();
-                    longest_move_sq = longest_move_sq.max(moved.dot(moved));
+                    moves.add(next.position() - r.pose.position());
                     r.pose = next;
                 }
-                floor = pair_floor_after(floor, longest_move_sq);
+                floor = pair_floor_after(floor, &moves);
                 let (std_least, libm_least) = (every_pair(&rows, &std_hypot), every_pair(&rows, &libm_hypot));
                 prop_assert!(!surely_farther(floor, std_least), "floor {} against {}", floor, std_least);
                 prop_assert!(!surely_farther(floor, libm_least), "floor {} against {}", floor, libm_least);
@@ -1710,7 +1754,10 @@ mod tests {
             let (a2, b2) = (Vec2::new(x + step, 1.0), Vec2::new(x + d - step, 1.0));
             let least = (b - a).x.hypot((b - a).y);
             let moved = a2 - a;
-            let floor = pair_floor_after(least * (1.0 - DISTANCE_SLACK), moved.dot(moved));
+            let mut moves = MoveBox::new();
+            moves.add(moved);
+            moves.add(b2 - b);
+            let floor = pair_floor_after(least * (1.0 - DISTANCE_SLACK), &moves);
             let now = b2 - a2;
             for distance in [now.x.hypot(now.y), now.norm()] {
                 assert!(!surely_farther(floor, distance), "{x} {d} {step}");
