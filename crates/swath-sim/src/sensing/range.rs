@@ -1220,6 +1220,28 @@ mod tests {
     use super::*;
     use crate::wall::WallShape;
 
+    /// A centred ring of single rays at `mounts`, with `params`, measured at `pose` in `world`:
+    /// each mount's reading beside `RayWorld::cast` of its ray, both as bits.
+    fn ring_readings_and_casts(
+        world: &RayWorld<'_>,
+        mounts: &[f64],
+        params: RangeParams,
+        pose: Pose,
+    ) -> Vec<(Option<u64>, Option<u64>)> {
+        let spec = RangeSpec { mounts: mounts.iter().copied().map(Mount::at_centre).collect(), params };
+        let mut ring = RangeRing::new(&spec, 0, 1);
+        ring.measure(world, pose);
+        let reach = spec.params.max_range;
+        spec.mounts
+            .iter()
+            .zip(ring.readings())
+            .map(|(m, reading)| {
+                let cast = world.cast(pose.position(), pose.phi + m.angle, reach, spec.params.detect_robots);
+                (reading.map(|r| r.range.to_bits()), cast.map(f64::to_bits))
+            })
+            .collect()
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -1259,17 +1281,10 @@ mod tests {
             })
             .unwrap();
             let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip };
-            let spec = RangeSpec {
-                mounts: mounts.iter().copied().map(Mount::at_centre).collect(),
-                params: RangeParams { detect_robots: true, ..RangeParams::ideal(range) },
-            };
-            let mut ring = RangeRing::new(&spec, 0, 1);
-            let pose = Pose::new(0.0, 0.0, phi);
-            ring.measure(&world, pose);
-            for (k, m) in spec.mounts.iter().enumerate() {
-                let cast = world.cast(pose.position(), pose.phi + m.angle, range, true);
-                let reading = ring.readings()[k].map(|r| r.range);
-                prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            let params = RangeParams { detect_robots: true, ..RangeParams::ideal(range) };
+            let pairs = ring_readings_and_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi));
+            for (k, (reading, cast)) in pairs.into_iter().enumerate() {
+                prop_assert_eq!(reading, cast, "mount {}", k);
             }
         }
     }
@@ -1307,17 +1322,10 @@ mod tests {
             let along = Vec2::from_angle(phi + mounts[0]);
             bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
             let world = RayWorld { wall: None, bodies: &bodies, skip: Some(own) };
-            let spec = RangeSpec {
-                mounts: mounts.iter().copied().map(Mount::at_centre).collect(),
-                params: RangeParams { detect_robots, ..RangeParams::ideal(range) },
-            };
-            let mut ring = RangeRing::new(&spec, 0, 1);
-            let pose = Pose::new(0.0, 0.0, phi);
-            ring.measure(&world, pose);
-            for (k, m) in spec.mounts.iter().enumerate() {
-                let cast = world.cast(pose.position(), pose.phi + m.angle, range, detect_robots);
-                let reading = ring.readings()[k].map(|r| r.range);
-                prop_assert_eq!(reading.map(f64::to_bits), cast.map(f64::to_bits), "mount {}", k);
+            let params = RangeParams { detect_robots, ..RangeParams::ideal(range) };
+            let pairs = ring_readings_and_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi));
+            for (k, (reading, cast)) in pairs.into_iter().enumerate() {
+                prop_assert_eq!(reading, cast, "mount {}", k);
             }
         }
     }
