@@ -1390,12 +1390,7 @@ mod tests {
     /// vertices: `cast_ray`'s bits.
     #[test]
     fn kept_near_wall_rays_are_cast_ray_bit_for_bit_on_w2_wall() {
-        let points: Vec<Vec2> = (0..1200)
-            .map(|k| {
-                let s = TAU * f64::from(k) / 1200.0;
-                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
-            })
-            .collect();
+        let points = chain::tests::w2_wall_points();
         let w = Wall::new(&WallShape::Polyline { points: points.clone(), closed: true }).expect("valid");
         let mut scratch = NearScratch::default();
         for k in 0..1500 {

@@ -809,12 +809,23 @@ impl Chain {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use core::f64::consts::{PI, TAU};
 
     use proptest::prelude::*;
 
     use super::*;
+
+    /// W2's wall as the tests here and in wall.rs build it: 1 200 vertices on a circle of
+    /// radius 200 (`bench::w2_formation` writes the same circle into its scenario).
+    pub(crate) fn w2_wall_points() -> Vec<Vec2> {
+        (0..1200)
+            .map(|k| {
+                let s = TAU * f64::from(k) / 1200.0;
+                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
+            })
+            .collect()
+    }
 
     /// The segments `segments_near` and the BVH's traversal find, each as its ends' bits, sorted
     /// (a segment found twice shows); every field of each of the grid's is one of the BVH's.
@@ -848,12 +859,7 @@ mod tests {
     /// segments near points on, inside and outside it, for a ring's reach and for others.
     #[test]
     fn segment_grid_finds_the_bvh_segments_on_w2_wall() {
-        let points: Vec<Vec2> = (0..1200)
-            .map(|k| {
-                let s = TAU * f64::from(k) / 1200.0;
-                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
-            })
-            .collect();
+        let points = w2_wall_points();
         let chain = Chain::new(&points, true);
         for k in 0..500 {
             let s = 0.0137 * f64::from(k);
@@ -902,12 +908,7 @@ mod tests {
     /// 1/64 rad: a block is skipped only where each of its segments would be, and most are.
     #[test]
     fn blocks_are_skipped_only_where_their_segments_are_on_w2_wall() {
-        let points: Vec<Vec2> = (0..1200)
-            .map(|k| {
-                let s = TAU * f64::from(k) / 1200.0;
-                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
-            })
-            .collect();
+        let points = w2_wall_points();
         let chain = Chain::new(&points, true);
         let mut skipped = 0;
         for k in 0..200 {
@@ -1033,12 +1034,7 @@ mod tests {
     /// list, and so does a square on its edge exactly.
     #[test]
     fn kept_segments_hold_a_fresh_search_on_w2_wall() {
-        let points: Vec<Vec2> = (0..1200)
-            .map(|k| {
-                let s = TAU * f64::from(k) / 1200.0;
-                Vec2::new(200.0 * libm::cos(s), 200.0 * libm::sin(s))
-            })
-            .collect();
+        let points = w2_wall_points();
         let chain = Chain::new(&points, true);
         let mut kept = KeptNear::default();
         let (mut reused, mut on_edge) = (0, 0);
