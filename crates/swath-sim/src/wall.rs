@@ -1361,6 +1361,24 @@ mod tests {
         assert!(decided * 10 >= rays * 9, "{decided} of {rays}");
     }
 
+    /// The random polylines of the proptests below: a point whose flag is set is snapped to a
+    /// grid of 0.5, so that axis-aligned segments and rays through vertices happen.
+    fn snapped_polyline(raw: &[(f64, f64, bool)]) -> Vec<Vec2> {
+        let snap = |v: f64| (v * 2.0).round() * 0.5;
+        raw.iter()
+            .map(|&(x, y, grid)| if grid { Vec2::new(snap(x), snap(y)) } else { Vec2::new(x, y) })
+            .collect()
+    }
+
+    /// `angles`, and the directions from `origin` to every vertex but one it stands on, and the
+    /// four axes.
+    fn with_vertex_rays(angles: &[f64], points: &[Vec2], origin: Vec2) -> Vec<f64> {
+        let mut all = angles.to_vec();
+        all.extend(points.iter().filter(|p| **p != origin).map(|p| (*p - origin).angle()));
+        all.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+        all
+    }
+
     /// Rays of `angles` and `ranges` from `o` through `w.near(o, reach, scratch)` with a
     /// scratch kept from earlier queries, through a fresh scratch, and by `cast_ray`: the same
     /// bits.
@@ -1421,10 +1439,7 @@ mod tests {
             ),
             angles in proptest::collection::vec(-PI..PI, 1..6),
         ) {
-            let points: Vec<Vec2> = raw
-                .iter()
-                .map(|&(x, y, grid)| if grid { Vec2::new((x * 2.0).round() * 0.5, (y * 2.0).round() * 0.5) } else { Vec2::new(x, y) })
-                .collect();
+            let points = snapped_polyline(&raw);
             let Ok(w) = Wall::new(&WallShape::Polyline { points: points.clone(), closed }) else {
                 return Ok(());
             };
@@ -1438,9 +1453,7 @@ mod tests {
                     2 => (points[raw.len() / 2], 12.0),
                     _ => (o, 12.5),
                 };
-                let mut angles = angles.clone();
-                angles.extend(points.iter().filter(|p| **p != origin).map(|p| (*p - origin).angle()));
-                angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+                let angles = with_vertex_rays(&angles, &points, origin);
                 kept_near_matches_cast_ray(&w, origin, reach, &mut scratch, &angles, &[reach, 0.5 * reach, 0.0]);
             }
         }
@@ -1461,10 +1474,7 @@ mod tests {
             reach in 0.0..15.0f64,
             angles in proptest::collection::vec(-PI..PI, 1..10),
         ) {
-            let points: Vec<Vec2> = raw
-                .iter()
-                .map(|&(x, y, grid)| if grid { Vec2::new((x * 2.0).round() * 0.5, (y * 2.0).round() * 0.5) } else { Vec2::new(x, y) })
-                .collect();
+            let points = snapped_polyline(&raw);
             let Ok(w) = Wall::new(&WallShape::Polyline { points: points.clone(), closed }) else {
                 return Ok(());
             };
@@ -1473,9 +1483,7 @@ mod tests {
                 1 => points[raw.len() / 2],
                 _ => points[0] + (points[1] - points[0]) * 0.375,
             };
-            let mut angles = angles;
-            angles.extend(points.iter().filter(|p| **p != o).map(|p| (*p - o).angle()));
-            angles.extend([0.0, FRAC_PI_2, PI, -FRAC_PI_2]);
+            let angles = with_vertex_rays(&angles, &points, o);
             near_matches_cast_ray(&w, o, reach, &angles, &[reach, 0.5 * reach, 0.0]);
         }
     }

@@ -1220,26 +1220,23 @@ mod tests {
     use super::*;
     use crate::wall::WallShape;
 
-    /// A centred ring of single rays at `mounts`, with `params`, measured at `pose` in `world`:
-    /// each mount's reading beside `RayWorld::cast` of its ray, both as bits.
-    fn ring_readings_and_casts(
+    /// A centred ring of single rays at `mounts`, with `params`, measured at `pose` in `world`,
+    /// reads each mount's `RayWorld::cast`, bit for bit.
+    fn ring_reads_the_casts(
         world: &RayWorld<'_>,
         mounts: &[f64],
         params: RangeParams,
         pose: Pose,
-    ) -> Vec<(Option<u64>, Option<u64>)> {
+    ) -> Result<(), TestCaseError> {
         let spec = RangeSpec { mounts: mounts.iter().copied().map(Mount::at_centre).collect(), params };
         let mut ring = RangeRing::new(&spec, 0, 1);
         ring.measure(world, pose);
         let reach = spec.params.max_range;
-        spec.mounts
-            .iter()
-            .zip(ring.readings())
-            .map(|(m, reading)| {
-                let cast = world.cast(pose.position(), pose.phi + m.angle, reach, spec.params.detect_robots);
-                (reading.map(|r| r.range.to_bits()), cast.map(f64::to_bits))
-            })
-            .collect()
+        for (k, (m, reading)) in spec.mounts.iter().zip(ring.readings()).enumerate() {
+            let cast = world.cast(pose.position(), pose.phi + m.angle, reach, spec.params.detect_robots);
+            prop_assert_eq!(reading.map(|r| r.range.to_bits()), cast.map(f64::to_bits), "mount {}", k);
+        }
+        Ok(())
     }
 
     proptest! {
@@ -1282,10 +1279,7 @@ mod tests {
             .unwrap();
             let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip };
             let params = RangeParams { detect_robots: true, ..RangeParams::ideal(range) };
-            let pairs = ring_readings_and_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi));
-            for (k, (reading, cast)) in pairs.into_iter().enumerate() {
-                prop_assert_eq!(reading, cast, "mount {}", k);
-            }
+            ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
         }
     }
 
@@ -1323,10 +1317,7 @@ mod tests {
             bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
             let world = RayWorld { wall: None, bodies: &bodies, skip: Some(own) };
             let params = RangeParams { detect_robots, ..RangeParams::ideal(range) };
-            let pairs = ring_readings_and_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi));
-            for (k, (reading, cast)) in pairs.into_iter().enumerate() {
-                prop_assert_eq!(reading, cast, "mount {}", k);
-            }
+            ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
         }
     }
 
