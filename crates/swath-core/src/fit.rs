@@ -3,7 +3,7 @@
 
 use alloc::vec::Vec;
 
-use crate::math::{Pose, Vec2};
+use crate::math::{Pose, Rotation, Vec2};
 
 /// `f(x) = a x² + b x + c`, the wall in the semi-local frame (length unit).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -339,8 +339,11 @@ impl PointBuffer {
     /// `p' = R(ψ)·(p − p_R1)`, DESIGN.md §4 (translate first, then rotate). The fit's sums are
     /// taken afresh at the next fit.
     pub fn change_frame(&mut self, new_origin: Pose) {
+        // `new_origin.inverse_transform_point(p)` of each point, the rotation computed once
+        // (the same bits: see `Rotation`).
+        let (at, to_new) = (new_origin.position(), Rotation::new(-new_origin.phi));
         for p in &mut self.points {
-            *p = new_origin.inverse_transform_point(*p);
+            *p = to_new.apply(*p - at);
         }
         self.moments = RunningMoments::STALE;
     }
