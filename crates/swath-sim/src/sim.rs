@@ -30,7 +30,7 @@ use crate::sensing::{
     BodyGrid, Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
     alpha_from_bearing,
 };
-use crate::wall::Wall;
+use crate::wall::{NearestHint, Wall};
 
 /// A run that had to stop.
 #[derive(Debug, thiserror::Error)]
@@ -242,6 +242,9 @@ pub(crate) struct Formation {
     wall_distances: Vec<WallClearance>,
     /// Each robot's last exactly computed wall distance and where it was, length unit.
     wall_anchors: Vec<Option<(Vec2, f64)>>,
+    /// Each robot's closest-point search on the wall, kept from one exact distance to the next
+    /// ([`Wall::distance_from`]).
+    wall_hints: Vec<NearestHint>,
     /// Per robot, whether its wheels saturated (last period, this period): onsets are events.
     saturated: Vec<(bool, bool)>,
     /// Pairs of robots in contact last period, sorted.
@@ -456,6 +459,7 @@ impl Formation {
             touching_wall: vec![false; f.followers + 1],
             wall_distances: Vec::with_capacity(f.followers + 1),
             wall_anchors: vec![None; f.followers + 1],
+            wall_hints: vec![NearestHint::default(); f.followers + 1],
             saturated: vec![(false, false); f.followers + 1],
             robot_contacts: Vec::new(),
             sweep: Vec::with_capacity(f.followers + 1),
@@ -960,7 +964,7 @@ impl Formation {
             let clearance = match bound {
                 Some(bound) if bound_suffices => WallClearance { distance: bound, exact: false },
                 _ => {
-                    let d = wall.distance(p);
+                    let d = wall.distance_from(p, &mut self.wall_hints[i]);
                     self.wall_anchors[i] = Some((p, d));
                     self.metrics.add_wall_distance(d);
                     WallClearance { distance: d, exact: true }

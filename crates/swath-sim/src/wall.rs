@@ -27,6 +27,7 @@ use core::f64::consts::TAU;
 use swath_core::math::Vec2;
 
 use chain::{Chain, KeptNear, NearList};
+pub use conic::NearestHint;
 use conic::{Conic, ConicFrom};
 use sine::SineWall;
 
@@ -627,6 +628,17 @@ impl Wall {
     /// NaN for a non-finite `p`.
     pub fn distance(&self, p: Vec2) -> f64 {
         (p - self.closest_point(p)).norm()
+    }
+
+    /// [`Wall::distance`] for a point that moves a little between calls (a robot's, once a
+    /// period), the search on an ellipse started where `hint`'s last one ended, and `hint`
+    /// updated ([`NearestHint`]): the same distance to within rounding, in about half the
+    /// evaluations. Other shapes ignore the hint.
+    pub fn distance_from(&self, p: Vec2, hint: &mut NearestHint) -> f64 {
+        match &self.geometry {
+            Geometry::Conic(c) if p.is_finite() => (p - c.closest_from(p, hint)).norm(),
+            _ => self.distance(p),
+        }
     }
 
     /// Largest deviation, length units, between the curve the queries use and the true curve:

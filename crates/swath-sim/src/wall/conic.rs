@@ -65,7 +65,7 @@ impl Conic {
 
     /// Closest point on the curve and its parameter `t` (radians, in (−π, π]).
     pub(super) fn closest_point(&self, p: Vec2) -> (Vec2, f64) {
-        let (q, toward) = self.nearest(p);
+        let (q, toward) = self.nearest(p, &mut None);
         let t = match toward {
             // The centre of a circle is equidistant from every point: take t = 0.
             None => 0.0,
@@ -78,7 +78,13 @@ impl Conic {
 
     /// Closest point on the curve, without its parameter (`Wall::distance` needs no angle).
     pub(super) fn closest(&self, p: Vec2) -> Vec2 {
-        self.nearest(p).0
+        self.nearest(p, &mut None).0
+    }
+
+    /// [`Conic::closest`] with the search started from `hint` (see [`NearestHint`]), which it
+    /// updates.
+    pub(super) fn closest_from(&self, p: Vec2, hint: &mut NearestHint) -> Vec2 {
+        self.nearest(p, &mut hint.root).0
     }
 
     /// Closest point on the curve, and a vector whose angle is its parameter `t` (`None` for
@@ -88,7 +94,10 @@ impl Conic {
     /// from the centre, so that the scaled quantities of Eberly's method cannot overflow; the
     /// closest point then moves by an angle of order `size/FAR` (at least 1e-6 rad for
     /// validated walls), which no scenario reaches.
-    fn nearest(&self, p: Vec2) -> (Vec2, Option<Vec2>) {
+    ///
+    /// `start` is where the root search starts ([`root`]), `None` for its lower bound; it is
+    /// set to the root found when there was one to find (else left as it is).
+    fn nearest(&self, p: Vec2, start: &mut Option<f64>) -> (Vec2, Option<Vec2>) {
         let mut rel = p - self.center;
         if beyond_far(rel) {
             let dist = rel.norm();
@@ -112,7 +121,7 @@ impl Conic {
         } else {
             (self.semi.x, self.semi.y, rel.x, rel.y)
         };
-        let (x0, x1) = closest_first_quadrant(e0, e1, y0.abs(), y1.abs());
+        let (x0, x1) = closest_first_quadrant(e0, e1, y0.abs(), y1.abs(), start);
         let (x0, x1) = (x0.copysign(y0), x1.copysign(y1));
         let local = if swap { Vec2::new(x1, x0) } else { Vec2::new(x0, x1) };
         (self.center + local, Some(Vec2::new(local.x / self.semi.x, local.y / self.semi.y)))
@@ -182,7 +191,7 @@ impl ConicFrom<'_> {
 ///
 /// Points on an axis are the special cases: on the major axis inside the evolute
 /// (`e0 y0 < e0² − e1²`) the closest point is off the axis.
-fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
+fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64, start: &mut Option<f64>) -> (f64, f64) {
     let z0 = y0 / e0;
     let z1 = y1 / e1;
     // `z1` underflows to 0 only for subnormal `y1`: treat that as on the axis.
@@ -194,7 +203,8 @@ fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
             }
             let r0 = (e0 / e1) * (e0 / e1);
             let r0m1 = ((e0 - e1) / e1) * ((e0 + e1) / e1);
-            let u = root(r0 * z0, r0m1, z1, g);
+            let u = root_and_evaluations(r0 * z0, r0m1, z1, g, *start).0;
+            *start = Some(u);
             (r0 * y0 / (u + r0m1), y1 / u)
         } else {
             (0.0, e1)
@@ -224,19 +234,29 @@ fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64) -> (f64, f64) {
 /// evaluations on average (9 at most) round the paper's offset path, against ≈ 55 for the
 /// bisection alone, which this replaced (the answers agree to rounding:
 /// `tests::newton_agrees_with_the_bisection`).
+#[cfg(test)]
 fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
-    root_and_evaluations(n0, r0m1, z1, g).0
+    root_and_evaluations(n0, r0m1, z1, g, None).0
 }
 
-/// [`root`] and the number of evaluations of `G` it took.
-fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64) -> (f64, usize) {
+/// [`root`] and the number of evaluations of `G` it took, the search started from `start`
+/// where it lies strictly inside the bracket (else from its lower bound, as `root`).
+///
+/// From any start the iteration is the same safeguarded one: a start above the root makes the
+/// upper bound and a Newton step below it, and from there Newton climbs as before. Started
+/// from the root of a query nearby (the leader's last period, [`NearestHint`]), Newton is in
+/// its quadratic range at once: 3.0 evaluations on average along the paper's offset path in
+/// steps of its control period, against 5.7 from the bound
+/// (`tests::a_start_nearby_is_quicker_round_the_paper_path`). The root it settles on agrees
+/// with the cold search's to within its stopping rule ([`SETTLED`]), not bit for bit.
+fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>) -> (f64, usize) {
     // At the root `1 = (n0/w)² + (z1/u)²` with `w = u + r0m1 ≥ u`, so with `h = |(n0, z1)|`:
     // `1 ≤ h²/u²` and `1 ≥ h²/w²`, i.e. `h − r0m1 ≤ u ≤ h`; and `u ≥ z1`, and inside the
     // ellipse `u < 1` (`G(1) = g < 0`). Newton climbs from the lower bound.
     let h = n0.hypot(z1);
     let mut lo = z1.max(h - r0m1);
     let mut hi = if g < 0.0 { h.min(1.0) } else { h };
-    let mut u = lo;
+    let mut u = start.filter(|&s| s > lo && s < hi).unwrap_or(lo);
     let mut last_step = hi - lo;
     // A bisection alone takes about log2(log2(hi/lo)) + 53 steps: 200 is never reached.
     for evaluations in 1..=200 {
@@ -270,6 +290,17 @@ fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64) -> (f64, usize) {
         u = next;
     }
     (u, 200)
+}
+
+/// Where the last closest-point search on an ellipse ended, to start the next one from: for a
+/// query point that moves a little between queries (a robot's, once a period) the search then
+/// takes about half the evaluations ([`root_and_evaluations`]). Any hint gives the closest
+/// point to within rounding; a hint kept for one query sequence gives the same bits on every
+/// run of it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NearestHint {
+    /// The root `u` of the last search that had one.
+    root: Option<f64>,
 }
 
 /// A Newton step of at most this fraction of `u` (8 ulps) ends [`root`].
@@ -352,7 +383,7 @@ mod tests {
                 let (y0, y1) = (p.x.abs(), p.y.abs());
                 agree(e0, e1, y0, y1).unwrap();
                 if let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) {
-                    let evaluations = root_and_evaluations(n0, r0m1, z1, g).1;
+                    let evaluations = root_and_evaluations(n0, r0m1, z1, g, None).1;
                     if d == 5.0 {
                         on_path += evaluations;
                         points += 1;
@@ -364,6 +395,37 @@ mod tests {
         // Measured: 5.7 on average on the offset path, 9 at most (near the major axis).
         let mean = on_path as f64 / points as f64;
         assert!(mean <= 6.5, "{mean} evaluations on average on the offset path");
+    }
+
+    #[test]
+    fn a_start_nearby_is_quicker_round_the_paper_path() {
+        // The paper's offset path (5 out of the 20 × 10 ellipse) in steps of 0.012 (speed 1.2
+        // at dt = 0.01), each search started from the last one's root, across the axes.
+        let (e0, e1) = (20.0, 10.0);
+        let conic = Conic::new(Vec2::ZERO, Vec2::new(e0, e1));
+        let (mut warm, mut cold, mut points, mut start, mut hint) = (0, 0, 0, None, NearestHint::default());
+        let steps = 10_000;
+        for k in 0..steps {
+            let t = core::f64::consts::TAU * k as f64 / steps as f64 + 0.1;
+            let (c, s) = (libm::cos(t), libm::sin(t));
+            let n = Vec2::new(c / e0, s / e1);
+            let p = Vec2::new(e0 * c, e1 * s) + n * (5.0 / n.norm());
+            let (y0, y1) = (p.x.abs(), p.y.abs());
+            let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) else { continue };
+            let (u_warm, evaluations) = root_and_evaluations(n0, r0m1, z1, g, start);
+            let (u_cold, cold_evaluations) = root_and_evaluations(n0, r0m1, z1, g, None);
+            start = Some(u_warm);
+            let (d_warm, d_cold) =
+                (distance_for(e0, e1, y0, y1, r0m1, u_warm), distance_for(e0, e1, y0, y1, r0m1, u_cold));
+            assert!((d_warm - d_cold).abs() <= 1e-12 * 5.0, "t {t}: {d_warm} vs {d_cold}");
+            // The hint through `Conic::closest_from` is the same search.
+            let q = conic.closest_from(p, &mut hint);
+            assert!(((p - q).norm() - d_warm).abs() <= 1e-12 * 5.0, "t {t}");
+            (warm, cold, points) = (warm + evaluations, cold + cold_evaluations, points + 1);
+        }
+        let (warm, cold) = (warm as f64 / points as f64, cold as f64 / points as f64);
+        // Measured: 3.0 from the last root, 5.7 from the bound.
+        assert!(warm <= 3.2 && cold >= 5.5, "{warm} vs {cold} evaluations on average");
     }
 
     proptest! {
