@@ -126,8 +126,9 @@ impl Rotation {
     /// The rotation by `angle` radians counter-clockwise.
     #[inline]
     pub fn new(angle: f64) -> Self {
-        // One argument reduction for both; the same bits as `sin` and `cos` apart.
-        let (sin, cos) = libm::sincos(angle);
+        // One argument reduction for both; the same bits as `sin` and `cos` apart (libm's
+        // `sincos`, its usual cases inlined).
+        let (sin, cos) = sincos(angle);
         Rotation { sin, cos }
     }
 
@@ -293,8 +294,9 @@ fn wrap_far_angle(angle: f64) -> f64 {
 // sixth pass; `cargo bench -p swath-sim --bench step` keeps the W3 step's benchmark). Each is
 // tested against libm itself (`inlined_hypot_matches_libm`, `inlined_kernels_match_libm`), so a
 // libm release that changes its bits fails the tests instead of changing ours. libm's `hypot`
-// is from musl (MIT, Copyright © 2005-2020 Rich Felker, et al.); its `atan`, `k_sin` and `k_cos`
-// are from FreeBSD's msun (`s_atan.c`, `k_sin.c`, `k_cos.c`), whose notice is kept here:
+// is from musl (MIT, Copyright © 2005-2020 Rich Felker, et al.); its `atan`, `k_sin`, `k_cos`
+// and the first cases of `rem_pio2` are from FreeBSD's msun (`s_atan.c`, `k_sin.c`, `k_cos.c`,
+// `e_rem_pio2.c`), whose notice is kept here:
 //
 //   Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
 //   Developed at SunPro, a Sun Microsystems, Inc. business.
@@ -336,20 +338,66 @@ fn hypot(x: f64, y: f64) -> f64 {
     libm::hypot(x, y)
 }
 
-/// `libm::sincos(x)`, bit for bit, with its usual case inlined: for `2⁻²⁷√2 ≤ |x| ≲ π/4`
-/// (the high word of `|x|` in `0x3e46a09e..=0x3fe921fb`, the headings of a formation that
-/// does not turn far) libm's `sincos` returns `(k_sin(x, 0, 0), k_cos(x, 0))` with no argument
-/// reduction, and [`kernel_sin`] and [`kernel_cos`] are those kernels, the same floating-point
-/// operations in the same order (Rust does not contract them into fused multiply-adds), so the
-/// same bits. Every other argument goes to libm. A call costs about ten instructions more
-/// than the kernels; the test `inlined_kernels_match_libm` checks the cases against libm.
-/// Used for the move ([`arc_step`]); a ray's direction ([`Rotation::new`]) keeps libm's call,
-/// its angles are mostly beyond π/4 (there the test before the call only adds: W2 +0.6 %).
-#[inline]
+/// `libm::sincos(x)`, bit for bit, with its usual cases inlined. libm's `sincos` (FreeBSD's
+/// `s_sin.c`) returns `(k_sin(x, 0, 0), k_cos(x, 0))` for `2⁻²⁷√2 ≤ |x| ≲ π/4` (the high word
+/// of `|x|` in `0x3e46a09e..=0x3fe921fb`), and beyond reduces `x` to `y₀ + y₁` in [−π/4, π/4]
+/// by `rem_pio2`, whose first cases, for `|x| ≲ 5π/4` (high word up to `0x400f6a7a`) not near
+/// π/2 or π (low 20 bits of the high word not `0x921fb`), subtract `n·π/2` (`n` = ±1 up to
+/// 3π/4, ±2 beyond) in one round of two parts; then `(k_sin(y₀, y₁, 1), k_cos(y₀, y₁))` by
+/// the quadrant. [`kernel_sin`], [`kernel_sin_tail`] and [`kernel_cos`] are those kernels, and
+/// the reduction below is libm's, the same floating-point operations in the same order (Rust
+/// does not contract them into fused multiply-adds), so the same bits. This covers every
+/// heading (within (−π, π]) and the headings of a move (`φ + ωdt/2`). Every other argument
+/// goes to libm; the test `inlined_kernels_match_libm` checks the cases and their edges
+/// against libm. Inlined, the first case only, as before (W3's headings): the reduced ones
+/// in [`sincos_reduced`], out of line, at about half of libm's cost (≈ 60 instructions against
+/// 110).
+#[inline(always)]
 fn sincos(x: f64) -> (f64, f64) {
     let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
     if (0x3e46_a09e..=0x3fe9_21fb).contains(&ix) {
-        return (kernel_sin(x), kernel_cos(x));
+        return (kernel_sin(x), kernel_cos(x, 0.0));
+    }
+    sincos_reduced(x, ix)
+}
+
+/// [`sincos`] beyond its first case: `x` with the high word `ix` of `|x|`.
+#[inline(never)]
+fn sincos_reduced(x: f64, ix: u32) -> (f64, f64) {
+    // libm's π/2 in two parts (`rem_pio2.rs`: the first 33 bits, and the next 53).
+    const PIO2_1: f64 = f64::from_bits(0x3ff921fb_54400000);
+    const PIO2_1T: f64 = f64::from_bits(0x3dd0b461_1a626331);
+    if (0x3fe9_21fc..=0x400f_6a7a).contains(&ix) && ix & 0xfffff != 0x921fb {
+        // `rem_pio2`'s cases for π/4 < |x| ≲ 5π/4; `x > 0` is its sign bit 0 (x is not zero).
+        let (n, y0, y1) = match (ix <= 0x4002_d97c, x > 0.0) {
+            (true, true) => {
+                let z = x - PIO2_1;
+                let y0 = z - PIO2_1T;
+                (1, y0, (z - y0) - PIO2_1T)
+            }
+            (true, false) => {
+                let z = x + PIO2_1;
+                let y0 = z + PIO2_1T;
+                (-1, y0, (z - y0) + PIO2_1T)
+            }
+            (false, true) => {
+                let z = x - 2.0 * PIO2_1;
+                let y0 = z - 2.0 * PIO2_1T;
+                (2, y0, (z - y0) - 2.0 * PIO2_1T)
+            }
+            (false, false) => {
+                let z = x + 2.0 * PIO2_1;
+                let y0 = z + 2.0 * PIO2_1T;
+                (-2, y0, (z - y0) + 2.0 * PIO2_1T)
+            }
+        };
+        let (s, c) = (kernel_sin_tail(y0, y1), kernel_cos(y0, y1));
+        return match n & 3 {
+            1 => (c, -s),
+            2 => (-s, -c),
+            3 => (-c, s),
+            _ => (s, c),
+        };
     }
     libm::sincos(x)
 }
@@ -447,24 +495,40 @@ fn atan(x: f64) -> f64 {
 /// libm's `k_sin(x, 0.0, 0)`: sin(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0.
 #[inline]
 fn kernel_sin(x: f64) -> f64 {
-    // libm's coefficients, by their bits (as its comments give them).
-    const S1: f64 = f64::from_bits(0xbfc55555_55555549);
-    const S2: f64 = f64::from_bits(0x3f811111_1110f8a6);
-    const S3: f64 = f64::from_bits(0xbf2a01a0_19c161d5);
-    const S4: f64 = f64::from_bits(0x3ec71de3_57b1fe7d);
-    const S5: f64 = f64::from_bits(0xbe5ae5e6_8a2b9ceb);
-    const S6: f64 = f64::from_bits(0x3de5d93a_5acfd57c);
-    let z = x * x;
-    let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let v = z * x;
+    let (z, v, r) = kernel_sin_terms(x);
     x + v * (S1 + z * r)
 }
 
-/// libm's `k_cos(x, 0.0)`: cos(x) for |x| ≲ π/4, the tail `y` of a reduced argument 0 (kept
-/// in the last line as libm computes it: `x · 0` is a signed zero).
+/// libm's `k_sin(x, y, 1)`: sin(x + y) for a reduced argument `x` (|x| ≲ π/4) with its tail
+/// `y`.
 #[inline]
-fn kernel_cos(x: f64) -> f64 {
+fn kernel_sin_tail(x: f64, y: f64) -> f64 {
+    let (z, v, r) = kernel_sin_terms(x);
+    x - ((z * (0.5 * y - v * r) - y) - v * S1)
+}
+
+// libm's `k_sin` coefficients, by their bits (as its comments give them).
+const S1: f64 = f64::from_bits(0xbfc55555_55555549);
+const S2: f64 = f64::from_bits(0x3f811111_1110f8a6);
+const S3: f64 = f64::from_bits(0xbf2a01a0_19c161d5);
+const S4: f64 = f64::from_bits(0x3ec71de3_57b1fe7d);
+const S5: f64 = f64::from_bits(0xbe5ae5e6_8a2b9ceb);
+const S6: f64 = f64::from_bits(0x3de5d93a_5acfd57c);
+
+/// `k_sin`'s `(z, v, r)` = `(x², x³, its polynomial in z)`, common to both of its ends.
+#[inline]
+fn kernel_sin_terms(x: f64) -> (f64, f64, f64) {
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    (z, z * x, r)
+}
+
+/// libm's `k_cos(x, y)`: cos(x + y) for a reduced argument `x` (|x| ≲ π/4) with its tail `y`
+/// (0 for an argument that needed no reduction; kept in the last line as libm computes it:
+/// `x · 0` is a signed zero).
+#[inline]
+fn kernel_cos(x: f64, y: f64) -> f64 {
     // libm's coefficients, by their bits (as its comments give them).
     const C1: f64 = f64::from_bits(0x3fa55555_5555554c);
     const C2: f64 = f64::from_bits(0xbf56c16c_16c15177);
@@ -472,7 +536,6 @@ fn kernel_cos(x: f64) -> f64 {
     const C4: f64 = f64::from_bits(0xbe927e4f_809c52ad);
     const C5: f64 = f64::from_bits(0x3e21ee9e_bdb4b1c4);
     const C6: f64 = f64::from_bits(0xbda8fae9_be8838d4);
-    let y = 0.0;
     let z = x * x;
     let w = z * z;
     let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
@@ -506,7 +569,7 @@ pub fn arc_step(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use core::f64::consts::FRAC_PI_4;
+    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
     #[test]
     fn wrap_angle_range_and_edges() {
@@ -565,12 +628,21 @@ mod tests {
             let (a, ea) = (atan(x), libm::atan(x));
             assert!(a.to_bits() == ea.to_bits() || (a.is_nan() && ea.is_nan()), "atan {x:e}");
         };
-        // The kernels' cut-offs, then atan's.
+        // The kernels' cut-offs, the reduction's (3π/4, 5π/4, and π/2 and π, where libm's
+        // reduction takes more rounds), then atan's.
         let edges = [
             0x3e46_a09e_u64,
             0x3e50_0000,
             0x3fe9_21fb,
             0x3fe9_21fc,
+            0x3ff9_21fb,
+            0x3ff9_21fc,
+            0x4002_d97c,
+            0x4002_d97d,
+            0x4009_21fb,
+            0x4009_21fc,
+            0x400f_6a7a,
+            0x400f_6a7b,
             0x3e40_0000,
             0x3fdc_0000,
             0x3fe6_0000,
@@ -588,6 +660,10 @@ mod tests {
             FRAC_PI_4,
             0.8,
             1.0,
+            FRAC_PI_2,
+            3.0 * FRAC_PI_4,
+            PI,
+            5.0 * FRAC_PI_4,
             3.0,
             1e6,
             1e300,
@@ -610,6 +686,8 @@ mod tests {
         }
         for k in 0..=400_000 {
             check(-1.0 + f64::from(k) / 200_000.0);
+            // Every heading and a little beyond, through the reduction's cases.
+            check(-4.5 + f64::from(k) * (9.0 / 400_000.0));
             // atan's ranges up to 2⁶⁶ and beyond, on a logarithmic grid.
             check(libm::exp2(-30.0 + f64::from(k) * (100.0 / 400_000.0)));
         }
@@ -621,6 +699,10 @@ mod tests {
             state ^= state >> 7;
             state ^= state << 17;
             let x = f64::from_bits(lo + state % (hi - lo));
+            check(x);
+            check(-x);
+            // By the bits from π/4 to a little beyond 5π/4: the reduced arguments.
+            let x = f64::from_bits(FRAC_PI_4.to_bits() + state % (4.5f64.to_bits() - FRAC_PI_4.to_bits()));
             check(x);
             check(-x);
             // Any finite positive double, for atan's every range.

@@ -596,8 +596,9 @@ fn at_least(v: Vec2, length: f64) -> bool {
 /// Computed in that vector form, without the angles: with `h = (cos φ, sin φ)`,
 /// `ρ (cos Δφ, sin Δφ) = (h · (x_T − x), h × (x_T − x))` and
 /// `(cos(θ_r − φ), sin(θ_r − φ)) = (h · t̂, h × t̂)` for the unit tangent `t̂` (`(1, 0)`, the
-/// angle 0 of `atan2(0, 0)`, for a zero tangent). The same law, in fewer roundings, for a
-/// ninth of the instructions the `atan2`, `sincos` and `hypot` round trips took.
+/// angle 0 of `atan2(0, 0)`, for a zero tangent). The same law, in fewer roundings, for 42 %
+/// of the instructions of the round trips through the angles (two `atan2`, two `sincos` and a
+/// `hypot`; 246 against 587 a call in W1).
 pub fn virtual_vehicle_law(p: &ServoParams, pose: Pose, target: Vec2, tangent: Vec2) -> (Command, f64) {
     law_with_heading(p, pose, pose.heading(), target, tangent)
 }
