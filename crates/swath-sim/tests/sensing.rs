@@ -376,6 +376,86 @@ fn the_ideal_sensor_is_todays_sensor_bit_for_bit() {
     assert!(seen > 1000);
 }
 
+/// A ring's rays are its body-frame rays turned by the heading: each reading of an ideal ring is
+/// the nearest of `RayWorld::cast_toward` from `p + R(h)·m` along `R(h)·u` for each ray `u` of
+/// the mount (`h = from_angle(φ)`, `R(h)·u = (h_x u_x − h_y u_y, h_y u_x + h_x u_y)`, `u` the
+/// unit vector of the mount angle, or of the angle plus the ray's offset in a cone), plus the
+/// mount position's component along the mount, bit for bit; so are `RangeFinder::measure` and
+/// `true_distance` of each sensor alone. Rings centred (a wall patch and discs seen from the
+/// centre) and off-centre (a cast per ray), of one ray and of cones, among a wall and bodies.
+#[test]
+fn ring_readings_are_casts_along_the_turned_body_rays_bit_for_bit() {
+    let wall = Wall::new(&WallShape::Polyline {
+        points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
+        closed: true,
+    })
+    .unwrap();
+    let mut draws = stream(21, 1, Device::Odometry);
+    let mut bodies: Vec<(Vec2, f64)> = (0..12)
+        .map(|_| {
+            (Vec2::new(draws.uniform_in(-6.0, 6.0), draws.uniform_in(-6.0, 6.0)), draws.uniform_in(0.1, 1.0))
+        })
+        .collect();
+    let ideal = RangeParams { detect_robots: true, ..RangeParams::ideal(6.0) };
+    let cone = RangeParams { aperture: 0.5, rays: 3, ..ideal };
+    let centred: Vec<Mount> = [0.0, 1.0, -2.5, PI, 7.0].map(Mount::at_centre).to_vec();
+    let placed = vec![
+        Mount { angle: 0.3, position: Vec2::new(0.2, -0.1) },
+        Mount::at_centre(-1.2),
+        Mount::on_rim(2.0, 0.4),
+        Mount { angle: -7.5, position: Vec2::new(-0.05, 0.3) },
+    ];
+    let specs = [(&centred, ideal), (&centred, cone), (&placed, ideal), (&placed, cone)];
+    let mut rings: Vec<RangeRing> = specs
+        .iter()
+        .map(|(mounts, params)| RangeRing::new(&RangeSpec { mounts: mounts.to_vec(), params: *params }, 0, 1))
+        .collect();
+    let mut hits = 0;
+    for _ in 0..500 {
+        let pose =
+            Pose::new(draws.uniform_in(-5.0, 5.0), draws.uniform_in(-5.0, 5.0), draws.uniform_in(-9.0, 9.0));
+        // The robot's own body, skipped.
+        bodies[0] = (pose.position(), 0.45);
+        let world = RayWorld { wall: Some(&wall), bodies: &bodies, skip: Some(0) };
+        let h = Vec2::from_angle(pose.phi);
+        let turned = |u: Vec2| Vec2::new(h.x * u.x - h.y * u.y, h.y * u.x + h.x * u.y);
+        for (ring, (mounts, params)) in rings.iter_mut().zip(&specs) {
+            let readings = ring.measure(&world, pose).to_vec();
+            for (k, (m, reading)) in mounts.iter().zip(&readings).enumerate() {
+                let origin = if m.position == Vec2::ZERO {
+                    pose.position()
+                } else {
+                    pose.position() + turned(m.position)
+                };
+                let cast = |u: Vec2| world.cast_toward(origin, turned(u), params.max_range, true);
+                let t = if params.rays == 1 {
+                    cast(Vec2::from_angle(m.angle))
+                } else {
+                    let step = params.aperture / f64::from(params.rays - 1);
+                    (0..params.rays)
+                        .filter_map(|j| {
+                            cast(Vec2::from_angle(m.angle + (-0.5 * params.aperture + step * f64::from(j))))
+                        })
+                        .min_by(f64::total_cmp)
+                };
+                let along = m.position.dot(Vec2::from_angle(m.angle));
+                let expected = t.map(|t| if along == 0.0 { t } else { t + along });
+                let bits = |r: Option<f64>| r.map(f64::to_bits);
+                assert_eq!(bits(reading.map(|r| r.range)), bits(expected), "mount {k} at {pose:?}");
+                let sensor = RangeFinder::new(*m, *params);
+                assert_eq!(bits(sensor.true_distance(&world, pose)), bits(t), "mount {k} at {pose:?}");
+                let mut rng = stream(0, 1, Device::Range(0));
+                let alone = sensor.measure(&world, pose, &mut rng);
+                assert_eq!(bits(alone.map(|r| r.range)), bits(expected), "mount {k} at {pose:?}");
+                hits += usize::from(t.is_some());
+            }
+        }
+    }
+    // 500 poses × 18 mounts = 9000 readings; the wall is within 6 of most poses in most
+    // directions, so most are hits (not a test of nothing).
+    assert!(hits > 5000, "{hits}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Presets
 

@@ -42,7 +42,7 @@
 use core::f64::consts::PI;
 
 use swath_core::follower::{PredecessorMessage, RelativeMeasurement};
-use swath_core::math::{Pose, wrap_angle};
+use swath_core::math::{Pose, Rotation, Vec2, wrap_angle};
 use swath_core::servo::WallReturn;
 
 use crate::wall::Wall;
@@ -104,8 +104,10 @@ pub struct RangeSensor {
 
 impl RangeSensor {
     /// The return of this sensor on a robot at `pose` (world frame), if the wall is within range.
+    /// Its ray is the mount's unit vector turned by the heading, as a [`RangeFinder`]'s.
     pub fn measure(&self, wall: &Wall, pose: Pose) -> Option<WallReturn> {
-        wall.cast_ray(pose.position(), pose.phi + self.mount_angle, self.max_range)
+        let dir = Rotation::new(pose.phi).apply(Vec2::from_angle(self.mount_angle));
+        wall.cast_ray_toward(pose.position(), dir, self.max_range)
             .map(|range| WallReturn { mount_angle: self.mount_angle, range })
     }
 }

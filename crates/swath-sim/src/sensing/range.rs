@@ -25,7 +25,18 @@
 //! `WallReturn` cannot carry; it is dropped.)
 //!
 //! Draws happen only where a parameter is non-zero (see [`Rng::chance`], [`Rng::gaussian`]):
-//! the ideal parameters draw nothing and give exactly `Wall::cast_ray`'s distance.
+//! the ideal parameters draw nothing and give exactly the cast's distance.
+//!
+//! # Where the rays go
+//!
+//! A sensor is fixed to the body, so its rays are body-frame vectors turned by the robot's
+//! heading: with `h = (cos φ, sin φ)` (`Vec2::from_angle(φ)`, one `sincos` per robot and
+//! measurement) and `R(h)·u = (h_x u_x − h_y u_y, h_y u_x + h_x u_y)`, a ray of a mount at angle
+//! `a` points along `R(h)·(cos a, sin a)` (the unit vector of the mount angle computed once, at
+//! construction) and starts at `p + R(h)·m` for a mount at `m` on a robot at `p`. The ray `j`
+//! of a cone points along `R(h)·(cos(a + o_j), sin(a + o_j))`, `o_j` its offset from the axis.
+//! This is the sensor of direction `φ + a`; its bits differ from `Vec2::from_angle(φ + a)`'s by
+//! roundings. [`RayWorld::cast_toward`] along that direction is what the sensor sees.
 
 use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
@@ -163,27 +174,34 @@ pub struct RayWorld<'a> {
 impl RayWorld<'_> {
     /// Distance from `origin` (world frame) along the unit direction at `angle` (radians, world
     /// frame) to the nearest wall or body hit within `max_range`; bodies only if
-    /// `detect_robots`.
+    /// `detect_robots`. It is [`RayWorld::cast_toward`] at `Vec2::from_angle(angle)`.
     pub fn cast(&self, origin: Vec2, angle: f64, max_range: f64, detect_robots: bool) -> Option<f64> {
-        self.cast_near(&Prepared::whole(self), origin, angle, max_range, detect_robots)
+        self.cast_toward(origin, Vec2::from_angle(angle), max_range, detect_robots)
     }
 
-    /// [`RayWorld::cast`] with this world as `prepared` holds it (the same bits). One direction
-    /// serves the wall and the bodies: [`Wall::cast_ray`] is [`Wall::cast_ray_toward`] at
-    /// `Vec2::from_angle(angle)`.
+    /// Distance from `origin` (world frame) along the unit direction `dir` (world frame) to the
+    /// nearest wall or body hit within `max_range`; bodies only if `detect_robots`. A sensor's
+    /// ray is the cast along its body-frame direction turned by the heading (module docs);
+    /// `None` for a non-finite `dir`.
+    pub fn cast_toward(&self, origin: Vec2, dir: Vec2, max_range: f64, detect_robots: bool) -> Option<f64> {
+        self.cast_near(&Prepared::whole(self), origin, dir, max_range, detect_robots)
+    }
+
+    /// [`RayWorld::cast_toward`] with this world as `prepared` holds it (the same bits). One
+    /// direction serves the wall ([`Wall::cast_ray_toward`]) and the bodies.
     fn cast_near(
         &self,
         prepared: &Prepared<'_>,
         origin: Vec2,
-        angle: f64,
+        dir: Vec2,
         max_range: f64,
         detect_robots: bool,
     ) -> Option<f64> {
-        if !angle.is_finite() {
-            // What `Wall::cast_ray` answers, and every body's `ray_disc` along a NaN direction.
+        if !dir.is_finite() {
+            // No direction, no hit: what `Wall::cast_ray_toward` answers (`ray_disc` from
+            // inside a disc would say 0 along any direction, NaN included).
             return None;
         }
-        let dir = Vec2::from_angle(angle);
         let mut best = prepared.wall.as_ref().and_then(|w| w.cast_ray_toward(origin, dir, max_range));
         // The nearest of the hits so far and `hit`, within the range.
         let nearer = |best: Option<f64>, hit: Option<f64>| match hit.filter(|t| *t <= max_range) {
@@ -211,11 +229,8 @@ impl RayWorld<'_> {
 
 /// The nearest of `best` (a hit so far, length unit) and the hits within `max_range` of the
 /// ray along the unit direction `dir` with `discs` (made from its origin; radii at most
-/// `max_radius`), in their order: [`RayWorld::cast`]'s loop over the bodies.
-///
-/// A disc with [`DiscFromOrigin::wide_of`]`(dir)` changes nothing here (it is skipped, and
-/// `best` and `farther` stay as they were), so leaving such discs out of `discs` gives the same
-/// bits: what [`RangeFinder::cast_among_discs`] does.
+/// `max_radius`), in their order: [`RayWorld::cast_toward`]'s loop over the bodies, bit for bit.
+/// The discs it skips cannot change the nearest hit ([`hit_beyond`], [`DiscFromOrigin::wide_of`]).
 #[inline(always)]
 fn nearest_disc_hit<'a>(
     discs: impl Iterator<Item = &'a DiscFromOrigin>,
@@ -245,9 +260,10 @@ fn nearest_disc_hit<'a>(
 /// Why. Write `ε = 2⁻⁵³`. When the computed `|w|²` exceeds the computed `(b + R)²(1 + 10⁻⁹)`
 /// (`b = best`, `R = max_radius ≥ r`), `|w| ≥ (b + r)(1 + 4·10⁻¹⁰)` (each side is within a few
 /// `ε` of its exact value), so the computed `n = |w|` (a `hypot`, within an ulp) exceeds `r`, and
-/// `c = (n − r)(n + r) > 0`. The hit is `t = c/(−w·d + √(r² − |h|²))` with `|d| ≤ 1 + 2ε`, so its
-/// denominator is at most `(|w| + r)(1 + 6ε)` and its numerator at least
-/// `(n − r)(n + r)(1 − 3ε)`: `t ≥ (n − r)(1 − 11ε) ≥ b + 4·10⁻¹⁰(b + r) − 11ε(b + r) > b`.
+/// `c = (n − r)(n + r) > 0`. The hit is `t = c/(−w·d + √(r² − |h|²))` with `|d| ≤ 1 + 10ε` (a
+/// sensor's direction: see [`turn`]), so its denominator is at most `(|w| + r)(1 + 14ε)` and its
+/// numerator at least `(n − r)(n + r)(1 − 3ε)`:
+/// `t ≥ (n − r)(1 − 19ε) ≥ b + 4·10⁻¹⁰(b + r) − 19ε(b + r) > b`.
 /// (Every `ε` here is dwarfed by the 10⁻⁹.) Then `b.min(t)` is `b`, bit for bit. A disc whose
 /// `|w|²` is NaN may be skipped too: its hit is NaN, never within range. A NaN bound (a NaN
 /// radius) is no bound: ∞.
@@ -259,7 +275,7 @@ fn hit_beyond(best: f64, max_radius: f64) -> f64 {
 
 /// A [`RayWorld`] made ready for rays from one point: its wall as [`Wall::near`] that point sees
 /// it (or whole), and its bodies seen from there. Casts through it give the bits of
-/// [`RayWorld::cast`].
+/// [`RayWorld::cast_toward`].
 struct Prepared<'a> {
     /// The world's wall, near the rays' origin or whole ([`NearWall::cast_ray_toward`] is
     /// [`Wall::cast_ray_toward`] bit for bit).
@@ -523,9 +539,6 @@ struct DiscFromOrigin {
     /// A bound on `w·d` (length unit) above which the ray along `d` passes beside the disc or
     /// heads away ([`DiscFromOrigin::wide_of`]); +∞ where no such bound is kept.
     wide_above: f64,
-    /// `wide_above` raised by `10⁻⁹|w|`, for a direction known to within `10⁻¹²`
-    /// ([`DiscFromOrigin::wide_of_near`]); +∞ with it.
-    wide_above_near: f64,
 }
 
 impl DiscFromOrigin {
@@ -534,30 +547,12 @@ impl DiscFromOrigin {
         let w = origin - centre;
         let (w_sq, radius_sq) = (w.dot(w), radius * radius);
         // Where the origin is well outside (see `wide_of`): −√(|w|² − r²), shrunk by 10⁻⁹.
-        let (wide_above, wide_above_near) = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
-            let wide_above = -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9);
-            (wide_above, wide_above + 1e-9 * libm::sqrt(w_sq))
+        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
+            -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9)
         } else {
-            (f64::INFINITY, f64::INFINITY)
+            f64::INFINITY
         };
-        DiscFromOrigin { w, w_sq, radius, wide_above, wide_above_near }
-    }
-
-    /// Whether [`DiscFromOrigin::wide_of`]`(dir)` holds for every unit direction `dir` as
-    /// `Vec2::from_angle` computes it within `10⁻¹²` of `near` (any vector): then the ray along
-    /// `dir` misses, and this needs no `dir`.
-    ///
-    /// Why. Write `ε = 2⁻⁵³`, `b' = w·near` as computed, `δ = |near − dir| ≤ 10⁻¹²`, `W` the
-    /// computed `|w|²` (within `2ε` of `|w|²`, so `√W ≥ |w|(1 − 2ε)`). `wide_above_near` is
-    /// finite only with `wide_above` (`A`), and `|A| ≤ √W ≤ |w|(1 + 2ε)`, so the computed
-    /// `A + 10⁻⁹√W` is at least `A + 10⁻⁹|w| − 5ε|w|`. A dot product is within `3ε|u||v|` of its
-    /// exact value (`|near| ≤ 2` here, or the test is still sound: see below), so when
-    /// `b' > A + 10⁻⁹√W`, the exact `w·near` exceeds `A + 10⁻⁹|w| − 11ε|w|`, the exact `w·dir`
-    /// exceeds that less `δ|w|`, and the computed `w·dir` (within `4ε|w|`, `|dir| ≤ 1 + 2ε`)
-    /// exceeds `A + |w|(10⁻⁹ − 10⁻¹² − 15ε) > A`: `wide_of(dir)`. (A `near` of any length:
-    /// `δ ≤ 10⁻¹²` bounds it by `1 + 3ε + 10⁻¹²`.) A NaN `b'` compares false.
-    fn wide_of_near(&self, near: Vec2) -> bool {
-        self.w.dot(near) > self.wide_above_near
+        DiscFromOrigin { w, w_sq, radius, wide_above }
     }
 
     /// `r²`, length unit squared.
@@ -579,10 +574,11 @@ impl DiscFromOrigin {
     /// If `b ≥ 0`, the first test misses. Else `|b| < K(1 − 10⁻⁹)`, and with `h = w − dir·b` as
     /// `surely_missed_along` computes it from the same `b` (the same bits): the exact
     /// `|w − dir·b|²` is `|w|² − b²(2 − |dir|²) − 2bδ` with `δ = w·dir − b`, `|δ| ≤ 3ε|w|` and
-    /// `||dir|² − 1| ≤ 5ε`, so at least `|w|² − b² − 11ε|w|²`; rounding `h` and `h·h` costs at
-    /// most another `12ε|w|²`, and `W ≤ |w|²(1 + 2ε)`. So the computed `h·h` is at least
-    /// `W − K²(1 − 10⁻⁹)² − 25ε W ≥ R + 2·10⁻⁹(W − R) − 25ε W − 10⁻¹⁸W > R`, since
-    /// `W − R > 10⁻⁵W` makes `2·10⁻⁹(W − R) > 2·10⁻¹⁴ W`, far above `25ε W ≈ 2.8·10⁻¹⁵ W`.
+    /// `||dir|² − 1| ≤ 20ε` (a sensor's direction: see [`turn`]), so at least
+    /// `|w|² − b² − 28ε|w|²`; rounding `h` and `h·h` costs at most another `12ε|w|²`, and
+    /// `W ≤ |w|²(1 + 2ε)`. So the computed `h·h` is at least
+    /// `W − K²(1 − 10⁻⁹)² − 45ε W ≥ R + 2·10⁻⁹(W − R) − 45ε W − 10⁻¹⁸W > R`, since
+    /// `W − R > 10⁻⁵W` makes `2·10⁻⁹(W − R) > 2·10⁻¹⁴ W`, far above `45ε W ≈ 5·10⁻¹⁵ W`.
     /// Then `r² − h·h < 0` (the sign of a difference survives rounding): the first test
     /// misses. A NaN `b` compares false: the first test decides, as before.
     fn wide_of(&self, dir: Vec2) -> bool {
@@ -629,11 +625,27 @@ impl DiscFromOrigin {
     }
 }
 
+/// The body-frame vector `body` in the world frame of a robot whose heading is the unit vector
+/// `heading` (`Vec2::from_angle(φ)`): `R(h)·body`, the bits of `Rotation::new(φ).apply(body)`.
+///
+/// A sensor's ray is the turn of a unit vector of libm's `cos` and `sin` (within `2ε` of their
+/// exact values relative, `ε = 2⁻⁵³`) by another. Each product is then within `5ε` of the exact
+/// one, and `|cos a cos φ| + |sin a sin φ| ≤ 1`, so each component of the turn is within `6ε` of
+/// the exact unit vector at `φ + a`: `|dir| ≤ 1 + 10ε` and `||dir|² − 1| ≤ 20ε`, the bounds that
+/// [`hit_beyond`] and [`DiscFromOrigin::wide_of`] allow.
+#[inline(always)]
+fn turn(heading: Vec2, body: Vec2) -> Vec2 {
+    Vec2::new(heading.x * body.x - heading.y * body.y, heading.y * body.x + heading.x * body.y)
+}
+
 /// One range sensor: a mount and the parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RangeFinder {
     mount: Mount,
     params: RangeParams,
+    /// The unit vector of the mount angle, `Vec2::from_angle(mount.angle)`, body frame: its
+    /// ray's direction before the turn by the heading (module docs). Fixed, computed once.
+    axis: Vec2,
     /// Component of the mount position along the mount direction, length.
     along: f64,
     /// Whether [`RangeFinder::reading`] of a finite distance is the distance clamped to the
@@ -645,14 +657,15 @@ pub struct RangeFinder {
 impl RangeFinder {
     /// A sensor at `mount` with `params` (validated by the scenario loader).
     pub fn new(mount: Mount, params: RangeParams) -> RangeFinder {
-        let along = mount.position.dot(Vec2::from_angle(mount.angle));
+        let axis = Vec2::from_angle(mount.angle);
+        let along = mount.position.dot(axis);
         let exact = params.response == Response::Linear
             && params.dropout <= 0.0
             && params.outlier <= 0.0
             && params.noise_abs == 0.0
             && params.noise_rel == 0.0
             && params.resolution <= 0.0;
-        RangeFinder { mount, params, along, exact }
+        RangeFinder { mount, params, axis, along, exact }
     }
 
     /// Where it is on the body.
@@ -666,30 +679,40 @@ impl RangeFinder {
     }
 
     /// The true distance from the sensor to the nearest hit of its rays within `max_range`,
-    /// for a robot at `pose` (world frame): what step 1 of the model starts from.
+    /// for a robot at `pose` (world frame): what step 1 of the model starts from. The rays
+    /// are the body's, turned by the heading (module docs).
     pub fn true_distance(&self, world: &RayWorld<'_>, pose: Pose) -> Option<f64> {
-        self.true_distance_near(world, &Prepared::whole(world), pose)
+        self.true_distance_near(world, &Prepared::whole(world), pose, pose.heading())
     }
 
-    /// [`RangeFinder::true_distance`] with `world` as `prepared` holds it (the same bits).
-    /// Inlined into a ring's loop: its calls are most of a ray's cost besides the cast.
+    /// [`RangeFinder::true_distance`] with `world` as `prepared` holds it (the same bits), and
+    /// `heading` the unit vector of the pose's heading (`pose.heading()`, taken once for all the
+    /// sensors of a ring). Inlined into a ring's loop: its calls are most of a ray's cost
+    /// besides the cast.
     #[inline(always)]
-    fn true_distance_near(&self, world: &RayWorld<'_>, prepared: &Prepared<'_>, pose: Pose) -> Option<f64> {
+    fn true_distance_near(
+        &self,
+        world: &RayWorld<'_>,
+        prepared: &Prepared<'_>,
+        pose: Pose,
+        heading: Vec2,
+    ) -> Option<f64> {
         let p = &self.params;
         let origin = if self.mount.position == Vec2::ZERO {
             pose.position()
         } else {
-            pose.transform_point(self.mount.position)
+            pose.position() + turn(heading, self.mount.position)
         };
-        let axis = pose.phi + self.mount.angle;
         if p.rays <= 1 {
-            return world.cast_near(prepared, origin, axis, p.max_range, p.detect_robots);
+            let dir = turn(heading, self.axis);
+            return world.cast_near(prepared, origin, dir, p.max_range, p.detect_robots);
         }
         let step = p.aperture / f64::from(p.rays - 1);
         (0..p.rays)
             .filter_map(|j| {
                 let offset = -0.5 * p.aperture + step * f64::from(j);
-                world.cast_near(prepared, origin, axis + offset, p.max_range, p.detect_robots)
+                let dir = turn(heading, Vec2::from_angle(self.mount.angle + offset));
+                world.cast_near(prepared, origin, dir, p.max_range, p.detect_robots)
             })
             .min_by(f64::total_cmp)
     }
@@ -697,19 +720,21 @@ impl RangeFinder {
     /// This period's return for a robot at `pose` (world frame), drawing from `rng` (the
     /// stream of this sensor: [`Device::Range`]). See the module docs for the model.
     pub fn measure(&self, world: &RayWorld<'_>, pose: Pose, rng: &mut Rng) -> Option<WallReturn> {
-        self.measure_near(world, &Prepared::whole(world), pose, rng)
+        self.measure_near(world, &Prepared::whole(world), pose, pose.heading(), rng)
     }
 
-    /// [`RangeFinder::measure`] with `world` as `prepared` holds it (the same bits).
+    /// [`RangeFinder::measure`] with `world` as `prepared` holds it (the same bits), and
+    /// `heading` the unit vector of the pose's heading.
     #[inline(always)]
     fn measure_near(
         &self,
         world: &RayWorld<'_>,
         prepared: &Prepared<'_>,
         pose: Pose,
+        heading: Vec2,
         rng: &mut Rng,
     ) -> Option<WallReturn> {
-        let t = self.true_distance_near(world, prepared, pose)?;
+        let t = self.true_distance_near(world, prepared, pose, heading)?;
         self.return_of(t, rng)
     }
 
@@ -719,73 +744,6 @@ impl RangeFinder {
         let reading = self.reading_of(t, rng)?;
         let range = if self.along == 0.0 { reading } else { reading + self.along };
         Some(WallReturn { mount_angle: self.mount.angle, range })
-    }
-
-    /// [`RangeFinder::measure_near`], the same bits, for a sensor of one ray at the centre of a
-    /// robot at `pose` in a world without a wall, whose bodies are `discs` (made from the
-    /// centre; radii at most `max_radius`), given `heading`, a unit vector within `10⁻¹²` of
-    /// the ray's direction ([`RangeRing::measure`] says why it is).
-    #[inline(always)]
-    fn measure_among_discs(
-        &self,
-        discs: &[DiscFromOrigin],
-        max_radius: f64,
-        pose: Pose,
-        heading: Vec2,
-        rng: &mut Rng,
-    ) -> Option<WallReturn> {
-        let t = self.cast_among_discs(discs, max_radius, pose.phi + self.mount.angle, heading)?;
-        self.return_of(t, rng)
-    }
-
-    /// What [`RayWorld::cast_near`] gives for this sensor's ray at `axis` (finite, radians,
-    /// world frame) among `discs` alone, with `heading` within `10⁻¹²` of its direction.
-    ///
-    /// The discs that [`DiscFromOrigin::wide_of_near`] rules out need no direction, and
-    /// [`nearest_disc_hit`] among the others gives its bits; so a ray that passes beside every
-    /// disc, as most rays of a crowd do, returns `None` without its `sincos`.
-    #[inline(always)]
-    fn cast_among_discs(
-        &self,
-        discs: &[DiscFromOrigin],
-        max_radius: f64,
-        axis: f64,
-        heading: Vec2,
-    ) -> Option<f64> {
-        let p = &self.params;
-        if !p.detect_robots {
-            // No wall, no bodies: nothing to hit along any direction.
-            return None;
-        }
-        const KEPT: usize = 8;
-        let (mut kept, mut count) = ([0u32; KEPT], 0);
-        for (j, d) in discs.iter().enumerate() {
-            if !d.wide_of_near(heading) {
-                if count == KEPT {
-                    // More discs in the way than kept: all of them, as the cast does.
-                    return nearest_disc_hit(
-                        discs.iter(),
-                        Vec2::from_angle(axis),
-                        None,
-                        p.max_range,
-                        max_radius,
-                    );
-                }
-                kept[count] = j as u32;
-                count += 1;
-            }
-        }
-        if count == 0 {
-            return None;
-        }
-        let dir = Vec2::from_angle(axis);
-        nearest_disc_hit(
-            kept[..count].iter().map(|&j| &discs[j as usize]),
-            dir,
-            None,
-            p.max_range,
-            max_radius,
-        )
     }
 
     /// [`RangeFinder::reading`], bit for bit, without its call where it is [`RangeFinder::exact`].
@@ -871,14 +829,8 @@ pub struct RangeRing {
     /// one after; itself for a ring of one), for [`RangeRing::estimate_relative`]: fixed, so
     /// found once.
     neighbours: Vec<[usize; 2]>,
-    /// `(cos, sin)` of each mount angle (libm's), for the weighted bearing of
-    /// [`RangeRing::estimate_relative`]: fixed, so computed once.
-    axes: Vec<(f64, f64)>,
     /// Whether every sensor sits at the body centre, so all rays start at one point.
     centred: bool,
-    /// Whether, moreover, every sensor casts one ray, along a mount angle of at most 8 radians
-    /// (so that [`RangeRing::measure`] may turn the heading to find the rays' directions).
-    centred_single_rays: bool,
     /// Storage for the wall segments near the robot ([`Wall::near`]).
     near: NearScratch,
     /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
@@ -913,10 +865,7 @@ impl RangeRing {
         for (position, &k) in order.iter().enumerate() {
             neighbours[k] = [order[(position + n - 1) % n], order[(position + 1) % n]];
         }
-        let axes = spec.mounts.iter().map(|m| (libm::cos(m.angle), libm::sin(m.angle))).collect();
         let centred = spec.mounts.iter().all(|m| m.position == Vec2::ZERO);
-        let centred_single_rays =
-            centred && sensors.iter().all(|s| s.params.rays <= 1 && s.mount.angle.abs() <= 8.0);
         let reach = sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max);
         let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
         let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
@@ -925,9 +874,7 @@ impl RangeRing {
             sensors,
             rngs,
             neighbours,
-            axes,
             centred,
-            centred_single_rays,
             near: NearScratch::default(),
             discs: Vec::new(),
             reach,
@@ -959,8 +906,10 @@ impl RangeRing {
     /// When every sensor sits at the centre, all rays start there: the wall's segments within
     /// the longest range are found once for all of them ([`Wall::near`]), and so is the part of
     /// every body's test that does not depend on the direction (`DiscFromOrigin`); the same
-    /// bits as a cast per ray.
+    /// bits as a cast per ray. The heading's unit vector, which turns every ray (module docs),
+    /// is the measurement's one `sincos` besides those of the rays of cones.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
+        let heading = pose.heading();
         let prepared = if self.centred {
             let centre = pose.position();
             let range = self.max_range;
@@ -978,31 +927,6 @@ impl RangeRing {
                 max_disc_radius = seen.fold(0.0, |m: f64, &(_, r)| m.max(r));
                 discs = Some(&self.discs[..]);
             }
-            if world.wall.is_none()
-                && self.centred_single_rays
-                && let Some(discs) = discs
-                && pose.phi.abs() <= 4.0
-            {
-                // Bodies only, every ray from the centre: each ray's direction is needed only
-                // if it may hit a body (`RangeFinder::cast_among_discs`), and known well enough
-                // to tell that from the heading turned by its mount's angle.
-                //
-                // Why within 10⁻¹². Write `ε = 2⁻⁵³`. `libm`'s `sincos`, `cos` and `sin` are
-                // within an ulp, so `heading` and each `axes` pair are within `3ε` of the exact
-                // unit vectors at `φ` and at the mount angle `a`, and the turn rounds by another
-                // `4ε` a component: `turned` is within `20ε` of the exact direction at `φ + a`.
-                // The ray's direction is `Vec2::from_angle` of `φ + a` rounded (`|φ + a| ≤ 12`,
-                // so within `12ε`), within `3ε` of the exact direction there. In all under
-                // `40ε < 10⁻¹⁴`.
-                let heading = Vec2::from_angle(pose.phi);
-                let sensors = self.sensors.iter().zip(&self.axes).zip(&mut self.rngs).zip(&mut self.readings);
-                for (((sensor, &(cos, sin)), rng), reading) in sensors {
-                    let turned =
-                        Vec2::new(cos * heading.x - sin * heading.y, sin * heading.x + cos * heading.y);
-                    *reading = sensor.measure_among_discs(discs, max_disc_radius, pose, turned, rng);
-                }
-                return &self.readings;
-            }
             Prepared {
                 wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
                 discs,
@@ -1012,7 +936,7 @@ impl RangeRing {
             Prepared::whole(world)
         };
         for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
-            *reading = sensor.measure_near(world, &prepared, pose, rng);
+            *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
         }
         &self.readings
     }
@@ -1066,10 +990,10 @@ impl RangeRing {
             }
             if let Some(r) = self.readings[k] {
                 // A reading's mount angle is its sensor's (RangeFinder::measure).
-                let (cos, sin) = self.axes[k];
+                let axis = self.sensors[k].axis;
                 let w = 1.0 / r.range.max(1e-12).powi(2);
-                sx += w * cos;
-                sy += w * sin;
+                sx += w * axis.x;
+                sy += w * axis.y;
             }
         }
         Some(RelativeMeasurement {
@@ -1220,8 +1144,10 @@ mod tests {
     use super::*;
     use crate::wall::WallShape;
 
-    /// A centred ring of single rays at `mounts`, with `params`, measured at `pose` in `world`,
-    /// reads each mount's `RayWorld::cast`, bit for bit.
+    /// A centred ideal ring at `mounts`, with `params` (`min_range` 0), measured at `pose` in
+    /// `world`, reads for each mount the nearest of its rays' `RayWorld::cast_toward`, bit for
+    /// bit, a ray's direction being its body-frame unit vector turned by `from_angle(φ)`
+    /// (written out here: the ring's `turn` is what is checked).
     fn ring_reads_the_casts(
         world: &RayWorld<'_>,
         mounts: &[f64],
@@ -1231,9 +1157,21 @@ mod tests {
         let spec = RangeSpec { mounts: mounts.iter().copied().map(Mount::at_centre).collect(), params };
         let mut ring = RangeRing::new(&spec, 0, 1);
         ring.measure(world, pose);
-        let reach = spec.params.max_range;
-        for (k, (m, reading)) in spec.mounts.iter().zip(ring.readings()).enumerate() {
-            let cast = world.cast(pose.position(), pose.phi + m.angle, reach, spec.params.detect_robots);
+        let h = Vec2::from_angle(pose.phi);
+        let ray = |angle: f64| {
+            let u = Vec2::from_angle(angle);
+            let dir = Vec2::new(u.x * h.x - u.y * h.y, u.y * h.x + u.x * h.y);
+            world.cast_toward(pose.position(), dir, params.max_range, params.detect_robots)
+        };
+        for (k, (&a, reading)) in mounts.iter().zip(ring.readings()).enumerate() {
+            let cast = if params.rays <= 1 {
+                ray(a)
+            } else {
+                let step = params.aperture / f64::from(params.rays - 1);
+                (0..params.rays)
+                    .filter_map(|j| ray(a + (-0.5 * params.aperture + step * f64::from(j))))
+                    .min_by(f64::total_cmp)
+            };
             prop_assert_eq!(reading.map(|r| r.range.to_bits()), cast.map(f64::to_bits), "mount {}", k);
         }
         Ok(())
@@ -1243,9 +1181,9 @@ mod tests {
         #![proptest_config(ProptestConfig::with_cases(256))]
 
         /// A centred ideal ring's readings (its wall patch, its bodies seen once from the
-        /// centre) are `RayWorld::cast` of each mount's ray, bit for bit: with bodies around,
-        /// on the origin, overlapping it, tangent to rays, the skipped one among them, and a
-        /// wall through the scene.
+        /// centre) are `RayWorld::cast_toward` along each mount's rays, bit for bit: one ray or
+        /// cones of 2 to 5, with bodies around, on the origin, overlapping it, tangent to rays,
+        /// the skipped one among them, and a wall through the scene.
         #[test]
         fn centred_ring_readings_are_ray_world_casts_bit_for_bit(
             raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..12),
@@ -1257,6 +1195,7 @@ mod tests {
             range in 0.5..12.0f64,
             with_wall in any::<bool>(),
             file in proptest::collection::vec((1.0..6.0f64, 0.05..2.5f64), 0..6),
+            (rays, aperture) in prop_oneof![3 => Just((1u32, 0.0)), 1 => (2u32..6, 0.01..1.5f64)],
         ) {
             let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
             // The ring's own body, usually skipped (otherwise every ray starts inside it).
@@ -1267,10 +1206,11 @@ mod tests {
             // whose rim the first mount's ray grazes.
             let rim = [1.0, 1.0 - 1e-13, 1.0 + 1e-13, 0.75][touching];
             bodies.push((Vec2::new(1.0, 0.0), rim));
-            let axis = phi + mounts[0];
-            bodies.push((Vec2::from_angle(axis) * 3.0 + Vec2::from_angle(axis + FRAC_PI_2), 1.0));
+            let ray = |a: f64| turn(Vec2::from_angle(phi), Vec2::from_angle(a));
+            let axis = ray(mounts[0]);
+            bodies.push((axis * 3.0 + Vec2::new(-axis.y, axis.x), 1.0));
             // A file of bodies along the second mount's ray, some farther yet hit nearer (larger).
-            let along = Vec2::from_angle(phi + mounts[mounts.len() / 2]);
+            let along = ray(mounts[mounts.len() / 2]);
             bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
             let wall = Wall::new(&WallShape::Polyline {
                 points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
@@ -1278,7 +1218,7 @@ mod tests {
             })
             .unwrap();
             let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip };
-            let params = RangeParams { detect_robots: true, ..RangeParams::ideal(range) };
+            let params = RangeParams { detect_robots: true, aperture, rays, ..RangeParams::ideal(range) };
             ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
         }
     }
@@ -1286,11 +1226,11 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(1024))]
 
-        /// A centred ring of single rays among bodies alone, whose rays take their directions
-        /// only where a body may be hit (`RangeFinder::cast_among_discs`), reads each mount's
-        /// `RayWorld::cast` bit for bit: headings to ±4 and mount angles to ±8 (the bounds of
-        /// that path, and beyond them), bodies whose rims the rays graze to within ulps on either
-        /// side, and files of up to 14 bodies along a ray (more in the way than it keeps).
+        /// A centred ring of single rays among bodies alone, its discs pruned by
+        /// `DiscFromOrigin::wide_of` and `hit_beyond`, reads each mount's
+        /// `RayWorld::cast_toward` bit for bit: headings and mount angles beyond a turn, bodies
+        /// whose rims the rays graze to within ulps on either side, and files of up to 14 bodies
+        /// along a ray, farther ones hit nearer.
         #[test]
         fn bodies_only_ring_readings_are_casts_bit_for_bit(
             raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..10),
@@ -1308,12 +1248,13 @@ mod tests {
             let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
             let own = bodies.len();
             bodies.push((Vec2::ZERO, 0.5));
+            let ray = |a: f64| turn(Vec2::from_angle(phi), Vec2::from_angle(a));
             for &(k, distance, radius, side, nudge, scale) in &grazes {
-                let axis = phi + mounts[k % mounts.len()];
+                let axis = ray(mounts[k % mounts.len()]);
                 let offset = radius * (1.0 + scale * nudge as f64);
-                bodies.push((Vec2::from_angle(axis) * distance + Vec2::from_angle(axis + side * FRAC_PI_2) * offset, radius));
+                bodies.push((axis * distance + Vec2::new(-axis.y, axis.x) * (side * offset), radius));
             }
-            let along = Vec2::from_angle(phi + mounts[0]);
+            let along = ray(mounts[0]);
             bodies.extend(file.iter().map(|&(d, r)| (along * d, r)));
             let world = RayWorld { wall: None, bodies: &bodies, skip: Some(own) };
             let params = RangeParams { detect_robots, ..RangeParams::ideal(range) };
@@ -1324,43 +1265,10 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(4096))]
 
-        /// `DiscFromOrigin::wide_of_near` of a direction within 10⁻¹² of the ray's implies
-        /// `wide_of` of the ray's, on rays tangent to within a few ulps: the nearby direction
-        /// turned off the ray's by up to 10⁻¹² either way.
-        #[test]
-        fn wide_of_near_implies_wide_of(
-            centre in (-50.0..50.0f64, -50.0..50.0f64),
-            radius in prop_oneof![1e-6..1e-3f64, 0.01..3.0f64],
-            distance in prop_oneof![1.0..1.000_02f64, 1.000_02..1.01f64, 1.01..1e4f64],
-            bearing in -PI..PI,
-            side in prop_oneof![Just(-1.0), Just(1.0)],
-            nudge in -64i64..64,
-            scale in prop_oneof![Just(0.0), Just(1e-15), Just(1e-12), Just(1e-9)],
-            off in prop_oneof![Just(-7e-13), Just(7e-13), -7e-13..7e-13f64],
-            stretch in prop_oneof![Just(-7e-13), Just(7e-13), -7e-13..7e-13f64],
-        ) {
-            let centre = Vec2::new(centre.0, centre.1);
-            let origin = centre + Vec2::from_angle(bearing) * (radius * distance);
-            let disc = DiscFromOrigin::new(origin, centre, radius);
-            let to_centre = centre - origin;
-            let half = libm::asin((radius / to_centre.norm()).min(1.0));
-            let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
-            let dir = Vec2::from_angle(angle);
-            // Within 10⁻¹² of `dir`: moved by `off` across it and `stretch` along it.
-            let near = Vec2::new(dir.x - off * dir.y + stretch * dir.x, dir.y + off * dir.x + stretch * dir.y);
-            prop_assume!((near - dir).norm() <= 1e-12);
-            if disc.wide_of_near(near) {
-                prop_assert!(disc.wide_of(dir));
-            }
-        }
-    }
-
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(4096))]
-
         /// `DiscFromOrigin::wide_of` decides only misses `surely_missed_along` decides too, on
         /// rays tangent to the disc to within a few ulps, on either side, from near the rim to
-        /// far away, where its bound is tightest.
+        /// far away, where its bound is tightest: directions of `Vec2::from_angle` and, as a
+        /// sensor's, turned by a heading (`turn`).
         #[test]
         fn wide_of_implies_surely_missed(
             centre in (-50.0..50.0f64, -50.0..50.0f64),
@@ -1370,6 +1278,7 @@ mod tests {
             side in prop_oneof![Just(-1.0), Just(1.0)],
             nudge in -64i64..64,
             scale in prop_oneof![Just(0.0), Just(1e-15), Just(1e-12), Just(1e-9)],
+            heading in proptest::option::of(-7.0..7.0f64),
         ) {
             let centre = Vec2::new(centre.0, centre.1);
             let origin = centre + Vec2::from_angle(bearing) * (radius * distance);
@@ -1378,7 +1287,10 @@ mod tests {
             let to_centre = centre - origin;
             let half = libm::asin((radius / to_centre.norm()).min(1.0));
             let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
-            let dir = Vec2::from_angle(angle);
+            let dir = match heading {
+                None => Vec2::from_angle(angle),
+                Some(phi) => turn(Vec2::from_angle(phi), Vec2::from_angle(angle - phi)),
+            };
             if disc.wide_of(dir) {
                 prop_assert!(disc.surely_missed_along(dir));
                 prop_assert_eq!(disc.cast(dir), None);
@@ -1418,7 +1330,8 @@ mod tests {
                 continue;
             }
             if let Some(r) = ring.readings[k] {
-                let (cos, sin) = ring.axes[k];
+                let (cos, sin) =
+                    (libm::cos(ring.sensors[k].mount.angle), libm::sin(ring.sensors[k].mount.angle));
                 let w = 1.0 / r.range.max(1e-12).powi(2);
                 sx += w * cos;
                 sy += w * sin;
