@@ -241,9 +241,10 @@ fn nearest_disc_hit<'a>(
 ) -> Option<f64> {
     let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
     for d in discs {
-        // Skipped: hit beyond `best` if at all, or missed by ray_disc's first test (most discs
-        // by its cheaper stand-in, `DiscFromOrigin::wide_of`).
-        if d.w_sq <= farther && !d.wide_of(dir) && !d.surely_missed_along(dir) {
+        // Skipped: missed by ray_disc's first test (most discs by its cheaper stand-in,
+        // `DiscFromOrigin::wide_of`, taken first: it skips most of them), or hit beyond `best`
+        // if at all. The three tests are pure, so their order changes only the work.
+        if !d.wide_of(dir) && d.w_sq <= farther && !d.surely_missed_along(dir) {
             if let Some(t) = d.cast(dir).filter(|t| *t <= max_range) {
                 best = Some(best.map_or(t, |b: f64| b.min(t)));
             }
