@@ -269,6 +269,14 @@ impl NearWall<'_> {
     /// the cast (`Conic::seen_from`): where the origin has the point's bits, `cast_ray_with`
     /// would find it finite and not far (as `near` did), and go on to `Conic::cast_ray`, which
     /// is `seen_from(origin).cast_ray(dir, max_range)`.
+    ///
+    /// A ray of a polyline's patch from the patch's centre goes to its segments without the
+    /// origin's part of the cast either: `near` made the patch only for a finite centre not
+    /// [`beyond_far`] of the wall, so where the origin has the centre's bits (and the direction
+    /// and range are valid), `cast_ray_with` would pass its checks and its far test (the same
+    /// subtraction of the same bits) and call `Chain::cast_ray_among` as here; where that
+    /// answers nothing, `cast_ray_with` takes the full cast (asking it again, to the same
+    /// answer).
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         if let Some(conic) = &self.conic
             && origin.same_bits(conic.origin())
@@ -276,6 +284,15 @@ impl NearWall<'_> {
             && !(max_range.is_nan() || max_range < 0.0)
         {
             return conic.cast_ray(dir, max_range);
+        }
+        if let Some(p) = &self.patch
+            && origin.same_bits(p.centre)
+            && dir.is_finite()
+            && !(max_range.is_nan() || max_range < 0.0)
+            && max_range <= p.max_range
+            && let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range)
+        {
+            return answer;
         }
         self.wall.cast_ray_with(self.patch.as_ref(), origin, dir, max_range)
     }
@@ -1369,6 +1386,20 @@ mod tests {
             let dir = Vec2::from_angle(angle);
             let other = Vec2::new(55.0, 1.0);
             assert_eq!(near.cast_ray_toward(other, dir, 12.0), w.cast_ray(other, angle, 12.0));
+        }
+        // Non-finite directions from the centre, and the centre with a −0 for a +0: the full
+        // cast's answers (the patch's own path takes only the centre's bits and valid rays).
+        let o = Vec2::new(50.0, 0.0);
+        for dir in [Vec2::new(f64::NAN, 0.0), Vec2::new(f64::INFINITY, 0.0), Vec2::new(0.0, -f64::INFINITY)] {
+            assert_eq!(near.cast_ray_toward(o, dir, 12.0), None);
+            assert_eq!(w.cast_ray_toward(o, dir, 12.0), None);
+        }
+        let on_axis = w.near(Vec2::new(0.0, 35.0), 12.0, &mut scratch);
+        for &angle in &angles {
+            let dir = Vec2::from_angle(angle);
+            let minus_zero = Vec2::new(-0.0, 35.0);
+            let want = w.cast_ray_toward(minus_zero, dir, 12.0).map(f64::to_bits);
+            assert_eq!(on_axis.cast_ray_toward(minus_zero, dir, 12.0).map(f64::to_bits), want);
         }
         assert!(decided * 10 >= rays * 9, "{decided} of {rays}");
     }
