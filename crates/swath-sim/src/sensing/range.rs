@@ -548,7 +548,8 @@ impl DiscFromOrigin {
         let w = origin - centre;
         let (w_sq, radius_sq) = (w.dot(w), radius * radius);
         // Where the origin is well outside (see `wide_of`): −√(|w|² − r²), shrunk by 10⁻⁹.
-        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq.is_finite() {
+        // (`|w|²` is a sum of squares, +0 or more, +∞ or NaN: below +∞ is finite.)
+        let wide_above = if w_sq * (1.0 - 1e-5) > radius_sq && w_sq < f64::INFINITY {
             -libm::sqrt(w_sq - radius_sq) * (1.0 - 1e-9)
         } else {
             f64::INFINITY
