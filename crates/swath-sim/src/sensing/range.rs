@@ -986,8 +986,9 @@ impl RangeRing {
         let neighbours = [best, before, after];
         let (mut sx, mut sy) = (0.0, 0.0);
         for (i, &k) in neighbours.iter().enumerate() {
-            // The same sensor twice (rings of one or two mounts) counts once.
-            if neighbours[..i].contains(&k) {
+            // The same sensor twice (rings of one or two mounts) counts once: `k` is among the
+            // first `i` of the three (`neighbours[..i].contains(&k)`, written out).
+            if (i >= 1 && neighbours[0] == k) || (i >= 2 && neighbours[1] == k) {
                 continue;
             }
             if let Some(r) = self.readings[k] {
