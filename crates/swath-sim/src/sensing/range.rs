@@ -188,7 +188,9 @@ impl RayWorld<'_> {
     }
 
     /// [`RayWorld::cast_toward`] with this world as `prepared` holds it (the same bits). One
-    /// direction serves the wall ([`Wall::cast_ray_toward`]) and the bodies.
+    /// direction serves the wall ([`Wall::cast_ray_toward`]) and the bodies. Inlined into a
+    /// ring's loop over its rays, which calls it once per ray.
+    #[inline(always)]
     fn cast_near(
         &self,
         prepared: &Prepared<'_>,
