@@ -276,7 +276,8 @@ impl NearWall<'_> {
     /// and range are valid), `cast_ray_with` would pass its checks and its far test (the same
     /// subtraction of the same bits) and call `Chain::cast_ray_among` as here; where that
     /// answers nothing, `cast_ray_with` takes the full cast (asking it again, to the same
-    /// answer).
+    /// answer). Inlined: a ring's loop calls it once per ray.
+    #[inline(always)]
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         if let Some(conic) = &self.conic
             && origin.same_bits(conic.origin())
