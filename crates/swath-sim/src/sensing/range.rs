@@ -917,18 +917,22 @@ impl RangeRing {
         let prepared = if self.centred {
             let centre = pose.position();
             let range = self.max_range;
-            let (mut discs, mut max_disc_radius) = (None, 0.0);
+            let (mut discs, mut max_disc_radius) = (None, 0.0_f64);
             if self.detects_robots {
-                // The bodies but the skipped one, as two runs: a list of known length, which
-                // `extend` fills without a test per disc.
+                // The bodies but the skipped one, as two runs, in order; their largest radius
+                // taken in the same pass (the same `max`es in the same order).
                 let (before, after) = match world.skip {
                     Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
                     _ => (world.bodies, &[][..]),
                 };
-                let seen = before.iter().chain(after);
                 self.discs.clear();
-                self.discs.extend(seen.clone().map(|&(c, r)| DiscFromOrigin::new(centre, c, r)));
-                max_disc_radius = seen.fold(0.0, |m: f64, &(_, r)| m.max(r));
+                self.discs.reserve(before.len() + after.len());
+                for run in [before, after] {
+                    for &(c, r) in run {
+                        self.discs.push(DiscFromOrigin::new(centre, c, r));
+                        max_disc_radius = max_disc_radius.max(r);
+                    }
+                }
                 discs = Some(&self.discs[..]);
             }
             Prepared {
