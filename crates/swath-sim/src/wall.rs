@@ -272,7 +272,7 @@ impl NearWall<'_> {
     ///
     /// A ray of a polyline's patch from the patch's centre goes to its segments without the
     /// origin's part of the cast either: `near` made the patch only for a finite centre not
-    /// [`beyond_far`] of the wall, so where the origin has the centre's bits (and the direction
+    /// `beyond_far` of the wall, so where the origin has the centre's bits (and the direction
     /// and range are valid), `cast_ray_with` would pass its checks and its far test (the same
     /// subtraction of the same bits) and call `Chain::cast_ray_among` as here; where that
     /// answers nothing, `cast_ray_with` takes the full cast (asking it again, to the same

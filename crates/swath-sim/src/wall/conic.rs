@@ -296,7 +296,7 @@ fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>)
 
 /// Where the last closest-point search on an ellipse ended, to start the next one from: for a
 /// query point that moves a little between queries (a robot's, once a period) the search then
-/// takes about half the evaluations ([`root_and_evaluations`]). Any hint gives the closest
+/// takes about half the evaluations (`root_and_evaluations`). Any hint gives the closest
 /// point to within rounding; a hint kept for one query sequence gives the same bits on every
 /// run of it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
