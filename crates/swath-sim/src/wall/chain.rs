@@ -756,9 +756,46 @@ impl Chain {
 
     /// Closest point and the index of its segment.
     pub(super) fn closest_point_and_segment(&self, p: Vec2) -> (Vec2, u32) {
+        self.closest_point_below(p, f64::INFINITY).unwrap_or((self.segment(0).0, 0))
+    }
+
+    /// [`Chain::closest_point`] of a finite `p` with the search bounded by the distance to
+    /// `segment`, the closest one of the last search (`None` for none yet), which it updates
+    /// ([`super::NearestHint`]): the same point, bit for bit, for fewer boxes.
+    ///
+    /// Why the same. parry's `find_best` visits a box when its distance is below the best cost
+    /// so far, which starts at the bound `B` instead of `∞`, and keeps a leaf of a cost below
+    /// it. With `B` the distance `d₀` to the hinted segment (one of the leaves, so `d₀ ≥` the
+    /// least cost `m`) times `1 + 10⁻¹²`, plus the least positive double: every box on the way
+    /// to a leaf of cost `m` has a computed distance within a few ulps of a true distance at
+    /// most the leaf's, so below `B` (the double keeps `B > 0` where `m = 0`). Below `B` the
+    /// bounded best is the unbounded one or `B` itself, never above it, so the bounded search
+    /// visits a subset of the unbounded one's boxes in the same order, with every box on the
+    /// way to the first leaf of cost `m`, and keeps that leaf as the unbounded one does (a
+    /// leaf replaces the best only when strictly below). Tested against the unbounded search
+    /// (`a_hinted_closest_point_is_the_closest_point`).
+    pub(super) fn closest_point_from(&self, p: Vec2, segment: &mut Option<u32>) -> Vec2 {
+        let bound =
+            segment.filter(|&i| (i as usize) < self.polyline.num_segments()).map(|i| self.bound_from(p, i));
+        // `None` only for a stale index or a non-finite `p`: the search unbounded.
+        let found = bound.and_then(|b| self.closest_point_below(p, b));
+        let (q, i) = found.unwrap_or_else(|| self.closest_point_and_segment(p));
+        *segment = Some(i);
+        q
+    }
+
+    /// The bound of [`Chain::closest_point_from`] from segment `i`: its distance to `p`,
+    /// enlarged by `10⁻¹²` of itself and the least positive double.
+    fn bound_from(&self, p: Vec2, i: u32) -> f64 {
+        let (a, b) = self.segment(i);
+        (project_on_segment(a, b, p) - p).norm() * (1.0 + 1e-12) + f64::MIN_POSITIVE
+    }
+
+    /// The closest point and its segment among the segments nearer to `p` than `bound`.
+    fn closest_point_below(&self, p: Vec2, bound: f64) -> Option<(Vec2, u32)> {
         let pp = to_parry(p);
         let best = self.polyline.bvh().find_best(
-            f64::INFINITY,
+            bound,
             |node, _| node.aabb().distance_to_local_point(pp, true),
             |i, _| {
                 let (a, b) = self.segment(i);
@@ -766,12 +803,9 @@ impl Chain {
                 Some(((q - p).norm(), q))
             },
         );
-        match best {
-            Some((i, (_, q))) => (q, i),
-            // Unreachable for a chain with a segment and a finite point; answer with the first
-            // vertex rather than panic.
-            None => (self.segment(0).0, 0),
-        }
+        // `None` with an infinite bound is unreachable for a chain with a segment and a finite
+        // point: `closest_point_and_segment` answers with the first vertex rather than panic.
+        best.map(|(i, (_, q))| (q, i))
     }
 
     /// Even-odd inside test for closed chains (`None` when open); points within the on-wall
@@ -955,6 +989,47 @@ pub(crate) mod tests {
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
             for a in angles {
                 blocks_skip_only_skipped_segments(&chain, centre, Vec2::from_angle(a), range);
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines (on a grid too, where equal distances tie) and walks of points near
+        /// and on them: the hinted search, its hint from the walk's last point or any segment
+        /// (or a stale index), finds the unbounded search's point and segment, bit for bit.
+        #[test]
+        fn a_hinted_closest_point_is_the_closest_point(
+            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            closed in any::<bool>(),
+            start in (-30.0..30.0f64, -30.0..30.0f64),
+            walk in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64, 0usize..4), 1..40),
+            stale in 0u32..100,
+        ) {
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
+            let chain = Chain::new(&points, closed);
+            let (mut p, mut hint) = (Vec2::new(start.0, start.1), None);
+            for (dx, dy, kind) in walk {
+                p = match kind {
+                    // A vertex, or the midpoint of a segment: equidistant from two segments.
+                    0 => points[(stale as usize) % points.len()],
+                    1 => (points[0] + points[points.len() - 1]) * 0.5,
+                    _ => p + Vec2::new(dx, dy),
+                };
+                let (want, want_segment) = chain.closest_point_and_segment(p);
+                // The bounded search alone, without the fallback, from any segment's bound.
+                for i in [hint, Some(stale % chain.polyline.num_segments() as u32), Some(want_segment)] {
+                    let Some(i) = i else { continue };
+                    let found = chain.closest_point_below(p, chain.bound_from(p, i));
+                    prop_assert!(found.is_some_and(|(q, j)| q.same_bits(want) && j == want_segment), "{p:?} from {i}");
+                }
+                for mut h in [hint, Some(stale), Some(want_segment), None] {
+                    let q = chain.closest_point_from(p, &mut h);
+                    prop_assert!(q.same_bits(want), "{p:?}: {q:?} vs {want:?}");
+                    prop_assert_eq!(h, Some(want_segment));
+                }
+                hint = Some(want_segment);
             }
         }
     }

@@ -81,10 +81,10 @@ impl Conic {
         self.nearest(p, &mut None).0
     }
 
-    /// [`Conic::closest`] with the search started from `hint` (see [`NearestHint`]), which it
-    /// updates.
-    pub(super) fn closest_from(&self, p: Vec2, hint: &mut NearestHint) -> Vec2 {
-        self.nearest(p, &mut hint.root).0
+    /// [`Conic::closest`] with the search started from `root`, the root of the last search
+    /// (`None` for none yet), which it updates ([`super::NearestHint`]).
+    pub(super) fn closest_from(&self, p: Vec2, root: &mut Option<f64>) -> Vec2 {
+        self.nearest(p, root).0
     }
 
     /// Closest point on the curve, and a vector whose angle is its parameter `t` (`None` for
@@ -244,7 +244,7 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
 ///
 /// From any start the iteration is the same safeguarded one: a start above the root makes the
 /// upper bound and a Newton step below it, and from there Newton climbs as before. Started
-/// from the root of a query nearby (the leader's last period, [`NearestHint`]), Newton is in
+/// from the root of a query nearby (the leader's last period, [`super::NearestHint`]), Newton is in
 /// its quadratic range at once: 3.0 evaluations on average along the paper's offset path in
 /// steps of its control period, against 5.7 from the bound
 /// (`tests::a_start_nearby_is_quicker_round_the_paper_path`). The root it settles on agrees
@@ -292,17 +292,6 @@ fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>)
         u = next;
     }
     (u, 200)
-}
-
-/// Where the last closest-point search on an ellipse ended, to start the next one from: for a
-/// query point that moves a little between queries (a robot's, once a period) the search then
-/// takes about half the evaluations (`root_and_evaluations`). Any hint gives the closest
-/// point to within rounding; a hint kept for one query sequence gives the same bits on every
-/// run of it.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct NearestHint {
-    /// The root `u` of the last search that had one.
-    root: Option<f64>,
 }
 
 /// A Newton step of at most this fraction of `u` (8 ulps) ends [`root`].
@@ -405,7 +394,7 @@ mod tests {
         // at dt = 0.01), each search started from the last one's root, across the axes.
         let (e0, e1) = (20.0, 10.0);
         let conic = Conic::new(Vec2::ZERO, Vec2::new(e0, e1));
-        let (mut warm, mut cold, mut points, mut start, mut hint) = (0, 0, 0, None, NearestHint::default());
+        let (mut warm, mut cold, mut points, mut start, mut hint) = (0, 0, 0, None, None);
         let steps = 10_000;
         for k in 0..steps {
             let t = core::f64::consts::TAU * k as f64 / steps as f64 + 0.1;
