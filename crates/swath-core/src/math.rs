@@ -368,29 +368,16 @@ fn sincos_reduced(x: f64, ix: u32) -> (f64, f64) {
     const PIO2_1: f64 = f64::from_bits(0x3ff921fb_54400000);
     const PIO2_1T: f64 = f64::from_bits(0x3dd0b461_1a626331);
     if (0x3fe9_21fc..=0x400f_6a7a).contains(&ix) && ix & 0xfffff != 0x921fb {
-        // `rem_pio2`'s cases for π/4 < |x| ≲ 5π/4; `x > 0` is its sign bit 0 (x is not zero).
-        let (n, y0, y1) = match (ix <= 0x4002_d97c, x > 0.0) {
-            (true, true) => {
-                let z = x - PIO2_1;
-                let y0 = z - PIO2_1T;
-                (1, y0, (z - y0) - PIO2_1T)
-            }
-            (true, false) => {
-                let z = x + PIO2_1;
-                let y0 = z + PIO2_1T;
-                (-1, y0, (z - y0) + PIO2_1T)
-            }
-            (false, true) => {
-                let z = x - 2.0 * PIO2_1;
-                let y0 = z - 2.0 * PIO2_1T;
-                (2, y0, (z - y0) - 2.0 * PIO2_1T)
-            }
-            (false, false) => {
-                let z = x + 2.0 * PIO2_1;
-                let y0 = z + 2.0 * PIO2_1T;
-                (-2, y0, (z - y0) + 2.0 * PIO2_1T)
-            }
-        };
+        // `rem_pio2`'s cases for π/4 < |x| ≲ 5π/4: `n` = ±1 up to 3π/4, ±2 beyond, by the
+        // sign (`x > 0` is its sign bit 0: x is not zero). libm writes the four cases out,
+        // adding for a negative `x`; `x − (−p)` is `x + p` exactly, and `n·PIO2_1`,
+        // `n·PIO2_1T` are exact (a sign and a power of two): the same operations.
+        let n: i32 = if ix <= 0x4002_d97c { 1 } else { 2 };
+        let n = if x > 0.0 { n } else { -n };
+        let (part, tail) = (f64::from(n) * PIO2_1, f64::from(n) * PIO2_1T);
+        let z = x - part;
+        let y0 = z - tail;
+        let y1 = (z - y0) - tail;
         let (s, c) = (kernel_sin_tail(y0, y1), kernel_cos(y0, y1));
         return match n & 3 {
             1 => (c, -s),
