@@ -138,6 +138,13 @@ impl Rotation {
         Vec2::new(self.cos * v.x - self.sin * v.y, self.sin * v.x + self.cos * v.y)
     }
 
+    /// `v` rotated back, by the transpose: `(cos·x + sin·y, cos·y − sin·x)`, a world-frame
+    /// vector in the body frame of a robot heading along [`Rotation::unit`].
+    #[inline]
+    pub fn apply_inverse(self, v: Vec2) -> Vec2 {
+        Vec2::new(self.cos * v.x + self.sin * v.y, self.cos * v.y - self.sin * v.x)
+    }
+
     /// The unit vector at the angle, `(cos, sin)`.
     #[inline]
     pub fn unit(self) -> Vec2 {

@@ -374,7 +374,7 @@ impl WallServo {
         }
         match path.eval(self.s) {
             Ok(vv) => {
-                let (command, ds) = law_with_heading(&p, frame_pose, heading.unit(), vv.position, vv.tangent);
+                let (command, ds) = law_with_heading(&p, frame_pose, heading, vv.position, vv.tangent);
                 // Advance the virtual vehicle unless it would step into a fold.
                 if path.eval(self.s + ds * p.dt).is_ok() {
                     self.s += ds * p.dt;
@@ -600,19 +600,19 @@ fn at_least(v: Vec2, length: f64) -> bool {
 /// of the instructions of the round trips through the angles (two `atan2`, two `sincos` and a
 /// `hypot`; 246 against 587 a call in W1).
 pub fn virtual_vehicle_law(p: &ServoParams, pose: Pose, target: Vec2, tangent: Vec2) -> (Command, f64) {
-    law_with_heading(p, pose, pose.heading(), target, tangent)
+    law_with_heading(p, pose, Rotation::new(pose.phi), target, tangent)
 }
 
-/// [`virtual_vehicle_law`] with `heading = pose.heading()` already computed.
+/// [`virtual_vehicle_law`] with `heading`, the rotation by `pose.phi`, already computed.
 fn law_with_heading(
     p: &ServoParams,
     pose: Pose,
-    heading: Vec2,
+    heading: Rotation,
     target: Vec2,
     tangent: Vec2,
 ) -> (Command, f64) {
     let ell = p.lookahead;
-    let x_l = pose.position() + heading * ell;
+    let x_l = pose.position() + heading.unit() * ell;
     let rho_l = (target - x_l).norm();
     let v_t = p.speed * libm::exp(-p.slowdown * rho_l);
     let speed_along = tangent.norm();
@@ -624,15 +624,10 @@ fn law_with_heading(
     };
     // `ρ (cos Δφ, sin Δφ)` and `(cos(θ_r − φ), sin(θ_r − φ))`: body-frame components.
     let to = target - pose.position();
-    let (toward, along) = (in_body(heading, to), in_body(heading, unit_tangent));
+    let (toward, along) = (heading.apply_inverse(to), heading.apply_inverse(unit_tangent));
     let v = p.gain * (toward.x - ell) + v_t * along.x;
     let omega = p.gain / ell * toward.y + v_t / ell * along.y;
     (Command::new(v, omega), ds)
-}
-
-/// `w` (world frame) in the body frame of a robot heading along the unit vector `heading`.
-fn in_body(heading: Vec2, w: Vec2) -> Vec2 {
-    Vec2::new(heading.dot(w), heading.cross(w))
 }
 
 #[cfg(test)]

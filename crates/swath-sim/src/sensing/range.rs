@@ -36,12 +36,19 @@
 //! construction) and starts at `p + R(h)·m` for a mount at `m` on a robot at `p`. The ray `j`
 //! of a cone points along `R(h)·(cos(a + o_j), sin(a + o_j))`, `o_j` its offset from the axis.
 //! This is the sensor of direction `φ + a`; its bits differ from `Vec2::from_angle(φ + a)`'s by
-//! roundings. [`RayWorld::cast_toward`] along that direction is what the sensor sees.
+//! roundings. [`RayWorld::cast_toward`] along that direction is what the sensor sees. The turn
+//! is [`Rotation::apply`] of `Rotation::new(φ)`.
+//!
+//! How far from unit length. A sensor's ray is the turn of a unit vector of libm's `cos` and
+//! `sin` (within `2ε` of their exact values relative, `ε = 2⁻⁵³`) by another. Each product is
+//! then within `5ε` of the exact one, and `|cos a cos φ| + |sin a sin φ| ≤ 1`, so each component
+//! of the turn is within `6ε` of the exact unit vector at `φ + a`: `|dir| ≤ 1 + 10ε` and
+//! `||dir|² − 1| ≤ 20ε`, the bounds that `hit_beyond` and `DiscFromOrigin::wide_of` allow.
 
 use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 
 use swath_core::follower::RelativeMeasurement;
-use swath_core::math::{Pose, Vec2, wrap_angle};
+use swath_core::math::{Pose, Rotation, Vec2, wrap_angle};
 use swath_core::servo::WallReturn;
 
 use crate::rng::{Device, Rng, stream};
@@ -264,7 +271,7 @@ fn nearest_disc_hit<'a>(
 /// (`b = best`, `R = max_radius ≥ r`), `|w| ≥ (b + r)(1 + 4·10⁻¹⁰)` (each side is within a few
 /// `ε` of its exact value), so the computed `n = |w|` (a `hypot`, within an ulp) exceeds `r`, and
 /// `c = (n − r)(n + r) > 0`. The hit is `t = c/(−w·d + √(r² − |h|²))` with `|d| ≤ 1 + 10ε` (a
-/// sensor's direction: see [`turn`]), so its denominator is at most `(|w| + r)(1 + 14ε)` and its
+/// sensor's direction: see the module docs, "Where the rays go"), so its denominator is at most `(|w| + r)(1 + 14ε)` and its
 /// numerator at least `(n − r)(n + r)(1 − 3ε)`:
 /// `t ≥ (n − r)(1 − 19ε) ≥ b + 4·10⁻¹⁰(b + r) − 19ε(b + r) > b`.
 /// (Every `ε` here is dwarfed by the 10⁻⁹.) Then `b.min(t)` is `b`, bit for bit. A disc whose
@@ -578,7 +585,7 @@ impl DiscFromOrigin {
     /// If `b ≥ 0`, the first test misses. Else `|b| < K(1 − 10⁻⁹)`, and with `h = w − dir·b` as
     /// `surely_missed_along` computes it from the same `b` (the same bits): the exact
     /// `|w − dir·b|²` is `|w|² − b²(2 − |dir|²) − 2bδ` with `δ = w·dir − b`, `|δ| ≤ 3ε|w|` and
-    /// `||dir|² − 1| ≤ 20ε` (a sensor's direction: see [`turn`]), so at least
+    /// `||dir|² − 1| ≤ 20ε` (a sensor's direction: see the module docs, "Where the rays go"), so at least
     /// `|w|² − b² − 28ε|w|²`; rounding `h` and `h·h` costs at most another `12ε|w|²`, and
     /// `W ≤ |w|²(1 + 2ε)`. So the computed `h·h` is at least
     /// `W − K²(1 − 10⁻⁹)² − 45ε W ≥ R + 2·10⁻⁹(W − R) − 45ε W − 10⁻¹⁸W > R`, since
@@ -629,19 +636,6 @@ impl DiscFromOrigin {
     }
 }
 
-/// The body-frame vector `body` in the world frame of a robot whose heading is the unit vector
-/// `heading` (`Vec2::from_angle(φ)`): `R(h)·body`, the bits of `Rotation::new(φ).apply(body)`.
-///
-/// A sensor's ray is the turn of a unit vector of libm's `cos` and `sin` (within `2ε` of their
-/// exact values relative, `ε = 2⁻⁵³`) by another. Each product is then within `5ε` of the exact
-/// one, and `|cos a cos φ| + |sin a sin φ| ≤ 1`, so each component of the turn is within `6ε` of
-/// the exact unit vector at `φ + a`: `|dir| ≤ 1 + 10ε` and `||dir|² − 1| ≤ 20ε`, the bounds that
-/// [`hit_beyond`] and [`DiscFromOrigin::wide_of`] allow.
-#[inline(always)]
-fn turn(heading: Vec2, body: Vec2) -> Vec2 {
-    Vec2::new(heading.x * body.x - heading.y * body.y, heading.y * body.x + heading.x * body.y)
-}
-
 /// One range sensor: a mount and the parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RangeFinder {
@@ -686,36 +680,36 @@ impl RangeFinder {
     /// for a robot at `pose` (world frame): what step 1 of the model starts from. The rays
     /// are the body's, turned by the heading (module docs).
     pub fn true_distance(&self, world: &RayWorld<'_>, pose: Pose) -> Option<f64> {
-        self.true_distance_near(world, &Prepared::whole(world), pose, pose.heading())
+        self.true_distance_near(world, &Prepared::whole(world), pose, Rotation::new(pose.phi))
     }
 
     /// [`RangeFinder::true_distance`] with `world` as `prepared` holds it (the same bits), and
-    /// `heading` the unit vector of the pose's heading (`pose.heading()`, taken once for all the
-    /// sensors of a ring). Inlined into a ring's loop: its calls are most of a ray's cost
-    /// besides the cast.
+    /// `heading` the rotation by the pose's heading (`Rotation::new(pose.phi)`, taken once for
+    /// all the sensors of a ring). Inlined into a ring's loop: its calls are most of a ray's
+    /// cost besides the cast.
     #[inline(always)]
     fn true_distance_near(
         &self,
         world: &RayWorld<'_>,
         prepared: &Prepared<'_>,
         pose: Pose,
-        heading: Vec2,
+        heading: Rotation,
     ) -> Option<f64> {
         let p = &self.params;
         let origin = if self.mount.position == Vec2::ZERO {
             pose.position()
         } else {
-            pose.position() + turn(heading, self.mount.position)
+            pose.position() + heading.apply(self.mount.position)
         };
         if p.rays <= 1 {
-            let dir = turn(heading, self.axis);
+            let dir = heading.apply(self.axis);
             return world.cast_near(prepared, origin, dir, p.max_range, p.detect_robots);
         }
         let step = p.aperture / f64::from(p.rays - 1);
         (0..p.rays)
             .filter_map(|j| {
                 let offset = -0.5 * p.aperture + step * f64::from(j);
-                let dir = turn(heading, Vec2::from_angle(self.mount.angle + offset));
+                let dir = heading.apply(Vec2::from_angle(self.mount.angle + offset));
                 world.cast_near(prepared, origin, dir, p.max_range, p.detect_robots)
             })
             .min_by(f64::total_cmp)
@@ -724,18 +718,18 @@ impl RangeFinder {
     /// This period's return for a robot at `pose` (world frame), drawing from `rng` (the
     /// stream of this sensor: [`Device::Range`]). See the module docs for the model.
     pub fn measure(&self, world: &RayWorld<'_>, pose: Pose, rng: &mut Rng) -> Option<WallReturn> {
-        self.measure_near(world, &Prepared::whole(world), pose, pose.heading(), rng)
+        self.measure_near(world, &Prepared::whole(world), pose, Rotation::new(pose.phi), rng)
     }
 
     /// [`RangeFinder::measure`] with `world` as `prepared` holds it (the same bits), and
-    /// `heading` the unit vector of the pose's heading.
+    /// `heading` the rotation by the pose's heading.
     #[inline(always)]
     fn measure_near(
         &self,
         world: &RayWorld<'_>,
         prepared: &Prepared<'_>,
         pose: Pose,
-        heading: Vec2,
+        heading: Rotation,
         rng: &mut Rng,
     ) -> Option<WallReturn> {
         let t = self.true_distance_near(world, prepared, pose, heading)?;
@@ -913,7 +907,7 @@ impl RangeRing {
     /// bits as a cast per ray. The heading's unit vector, which turns every ray (module docs),
     /// is the measurement's one `sincos` besides those of the rays of cones.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
-        let heading = pose.heading();
+        let heading = Rotation::new(pose.phi);
         let prepared = if self.centred {
             let centre = pose.position();
             let range = self.max_range;
@@ -1156,7 +1150,7 @@ mod tests {
     /// A centred ideal ring at `mounts`, with `params` (`min_range` 0), measured at `pose` in
     /// `world`, reads for each mount the nearest of its rays' `RayWorld::cast_toward`, bit for
     /// bit, a ray's direction being its body-frame unit vector turned by `from_angle(φ)`
-    /// (written out here: the ring's `turn` is what is checked).
+    /// (written out here: the ring's turn by `Rotation::apply` is what is checked).
     fn ring_reads_the_casts(
         world: &RayWorld<'_>,
         mounts: &[f64],
@@ -1215,7 +1209,7 @@ mod tests {
             // whose rim the first mount's ray grazes.
             let rim = [1.0, 1.0 - 1e-13, 1.0 + 1e-13, 0.75][touching];
             bodies.push((Vec2::new(1.0, 0.0), rim));
-            let ray = |a: f64| turn(Vec2::from_angle(phi), Vec2::from_angle(a));
+            let ray = |a: f64| Rotation::new(phi).apply(Vec2::from_angle(a));
             let axis = ray(mounts[0]);
             bodies.push((axis * 3.0 + Vec2::new(-axis.y, axis.x), 1.0));
             // A file of bodies along the second mount's ray, some farther yet hit nearer (larger).
@@ -1257,7 +1251,7 @@ mod tests {
             let mut bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
             let own = bodies.len();
             bodies.push((Vec2::ZERO, 0.5));
-            let ray = |a: f64| turn(Vec2::from_angle(phi), Vec2::from_angle(a));
+            let ray = |a: f64| Rotation::new(phi).apply(Vec2::from_angle(a));
             for &(k, distance, radius, side, nudge, scale) in &grazes {
                 let axis = ray(mounts[k % mounts.len()]);
                 let offset = radius * (1.0 + scale * nudge as f64);
@@ -1277,7 +1271,7 @@ mod tests {
         /// `DiscFromOrigin::wide_of` decides only misses `surely_missed_along` decides too, on
         /// rays tangent to the disc to within a few ulps, on either side, from near the rim to
         /// far away, where its bound is tightest: directions of `Vec2::from_angle` and, as a
-        /// sensor's, turned by a heading (`turn`).
+        /// sensor's, turned by a heading (`Rotation::apply`).
         #[test]
         fn wide_of_implies_surely_missed(
             centre in (-50.0..50.0f64, -50.0..50.0f64),
@@ -1298,7 +1292,7 @@ mod tests {
             let angle = libm::atan2(to_centre.y, to_centre.x) + side * half + scale * nudge as f64;
             let dir = match heading {
                 None => Vec2::from_angle(angle),
-                Some(phi) => turn(Vec2::from_angle(phi), Vec2::from_angle(angle - phi)),
+                Some(phi) => Rotation::new(phi).apply(Vec2::from_angle(angle - phi)),
             };
             if disc.wide_of(dir) {
                 prop_assert!(disc.surely_missed_along(dir));
