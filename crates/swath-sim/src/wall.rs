@@ -279,17 +279,16 @@ impl NearWall<'_> {
     /// why this is exact).
     ///
     /// An ellipse seen from the point takes its rays from there without the origin's part of
-    /// the cast (`Conic::seen_from`): where the origin has the point's bits, `cast_ray_with`
+    /// the cast (`Conic::seen_from`): where the origin has the point's bits, the full cast
     /// would find it finite and not far (as `near` did), and go on to `Conic::cast_ray`, which
     /// is `seen_from(origin).cast_ray(dir, max_range)`.
     ///
-    /// A ray of a polyline's patch from the patch's centre goes to its segments without the
-    /// origin's part of the cast either: `near` made the patch only for a finite centre not
-    /// `beyond_far` of the wall, so where the origin has the centre's bits (and the direction
-    /// and range are valid), `cast_ray_with` would pass its checks and its far test (the same
-    /// subtraction of the same bits) and call `Chain::cast_ray_among` as here; where that
-    /// answers nothing, `cast_ray_with` takes the full cast (asking it again, to the same
-    /// answer). Inlined: a ring's loop calls it once per ray.
+    /// A ray of a polyline's patch from the patch's centre (equal to it: a zero's sign aside)
+    /// goes to the patch's segments (`Chain::cast_ray_among`), where that decides; else, and
+    /// for any other ray, [`Wall::cast_ray_toward`] casts it. `near` made the patch only for a
+    /// finite centre not `beyond_far` of the wall, so such an origin passes the cast's checks
+    /// and its far test (the same subtraction up to a zero's sign), which are skipped; the
+    /// direction and range are checked here. Inlined: a ring's loop calls it once per ray.
     #[inline(always)]
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         if let Some(conic) = &self.conic
@@ -300,7 +299,7 @@ impl NearWall<'_> {
             return conic.cast_ray(dir, max_range);
         }
         if let Some(p) = &self.patch
-            && origin.same_bits(p.centre)
+            && origin == p.centre
             && dir.is_finite()
             && !(max_range.is_nan() || max_range < 0.0)
             && max_range <= p.max_range
@@ -308,7 +307,7 @@ impl NearWall<'_> {
         {
             return answer;
         }
-        self.wall.cast_ray_with(self.patch.as_ref(), origin, dir, max_range)
+        self.wall.cast_ray_toward(origin, dir, max_range)
     }
 
     /// The wall.
@@ -557,7 +556,23 @@ impl Wall {
     /// `cast_ray_toward(origin, Vec2::from_angle(angle), r)` (one `sincos` fewer). Returns
     /// `None` for a non-finite origin or direction, and for a NaN or negative `max_range`.
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
-        self.cast_ray_with(None, origin, dir, max_range)
+        if !origin.is_finite() || !dir.is_finite() || max_range.is_nan() || max_range < 0.0 {
+            return None;
+        }
+        let to_wall = self.bound_center - origin;
+        if beyond_far(to_wall) {
+            // Far outside the bounding circle: only the stretch of the ray from 2 radii before
+            // its closest approach to the centre can hit. Start there (the huge origin's own
+            // rounding dominates the error anyway). A ray that reaches that point going away, or
+            // passes more than a radius from the centre, misses.
+            let shift = to_wall.dot(dir) - 2.0 * self.bound_radius;
+            if shift.is_nan() || shift <= 0.0 || shift > max_range {
+                return None;
+            }
+            let t = self.cast_ray_near(origin + dir * shift, dir, max_range - shift)?;
+            return Some(shift + t).filter(|t| *t <= max_range);
+        }
+        self.cast_ray_near(origin, dir, max_range)
     }
 
     /// The wall near `centre` (world frame, length units) for rays of at most `max_range`
@@ -588,39 +603,6 @@ impl Wall {
             Patch { chain: c, centre, max_range, near: &scratch.near }
         });
         NearWall { wall: self, patch, conic: None }
-    }
-
-    fn cast_ray_with(
-        &self,
-        patch: Option<&Patch<'_>>,
-        origin: Vec2,
-        dir: Vec2,
-        max_range: f64,
-    ) -> Option<f64> {
-        if !origin.is_finite() || !dir.is_finite() || max_range.is_nan() || max_range < 0.0 {
-            return None;
-        }
-        let to_wall = self.bound_center - origin;
-        if beyond_far(to_wall) {
-            // Far outside the bounding circle: only the stretch of the ray from 2 radii before
-            // its closest approach to the centre can hit. Start there (the huge origin's own
-            // rounding dominates the error anyway). A ray that reaches that point going away, or
-            // passes more than a radius from the centre, misses.
-            let shift = to_wall.dot(dir) - 2.0 * self.bound_radius;
-            if shift.is_nan() || shift <= 0.0 || shift > max_range {
-                return None;
-            }
-            let t = self.cast_ray_near(origin + dir * shift, dir, max_range - shift)?;
-            return Some(shift + t).filter(|t| *t <= max_range);
-        }
-        if let Some(p) = patch
-            && origin == p.centre
-            && max_range <= p.max_range
-            && let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range)
-        {
-            return answer;
-        }
-        self.cast_ray_near(origin, dir, max_range)
     }
 
     fn cast_ray_near(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
