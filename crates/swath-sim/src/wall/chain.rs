@@ -149,6 +149,16 @@ pub(super) struct NearList {
     side_margin: f64,
 }
 
+impl NearList {
+    /// `kept`'s segments and blocks seen from `centre` (their margin left as it is).
+    fn recentre(&mut self, kept: &KeptNear, centre: Vec2) {
+        self.segments.clear();
+        self.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+        self.blocks.clear();
+        self.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+    }
+}
+
 /// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
 /// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray; `size`
 /// is at least the largest `|pa|₁ + |pb|₁ + |e|₁` of the list's segments ([`Chain::size`]).
@@ -511,10 +521,7 @@ impl Chain {
         let (lo, hi) = query_square(centre, half_width);
         let mut kept = KeptNear::default();
         self.segments_meeting(lo, hi, &mut kept);
-        out.segments.clear();
-        out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
-        out.blocks.clear();
-        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        out.recentre(&kept, centre);
         out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
     }
 
@@ -565,16 +572,12 @@ impl Chain {
             (kept.lo, kept.hi) = query_square(centre, half_width + Self::skin(half_width));
             self.segments_meeting(kept.lo, kept.hi, kept);
             kept.centre = centre;
-            out.segments.clear();
-            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
-            kept.size = self.size(&out.segments);
             kept.chain = Some(self.id);
-        } else {
-            out.segments.clear();
-            out.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
         }
-        out.blocks.clear();
-        out.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        out.recentre(kept, centre);
+        if !inside {
+            kept.size = self.size(&out.segments);
+        }
         let size = (kept.size + 2.0 * l1(centre - kept.centre)) * (1.0 + 1e-9);
         out.side_margin = side_margin(size, centre, self.snap);
     }
