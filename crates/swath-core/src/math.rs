@@ -15,6 +15,10 @@ pub struct Vec2 {
     pub y: f64,
 }
 
+/// The least sum of squares that [`Vec2::norm`] takes the root of (`2⁻⁹⁶³`, about `10⁻²⁹⁰`):
+/// below it a square may have underflowed by more than a negligible part of the sum.
+pub const NORM_SQUARES_LEAST: f64 = 1e-290;
+
 impl Vec2 {
     /// The zero vector.
     pub const ZERO: Vec2 = Vec2 { x: 0.0, y: 0.0 };
@@ -30,10 +34,27 @@ impl Vec2 {
         Rotation::new(angle).unit()
     }
 
-    /// Euclidean length.
+    /// Euclidean length, `√(x² + y²)`: within `2.3·10⁻¹⁶` of the exact length, relative, and
+    /// never below the larger component.
+    ///
+    /// Why. Where the computed `s = x² + y²` is at least [`NORM_SQUARES_LEAST`] and finite,
+    /// neither square overflowed, and one that underflowed is off by at most `2⁻¹⁰⁷·s`; the
+    /// three roundings make `s = (x² + y²)(1 + η)` with `|η| ≤ 2ε + ε²` (`ε = 2⁻⁵³`), so
+    /// `√s` is within `(1 ± ε)` of the length and its rounding adds one more `ε`. A correctly
+    /// rounded `√` of the rounded `x²` is `|x|` exactly, and adding `y² ≥ 0` can only raise it.
+    /// Elsewhere (tiny, huge, infinite or NaN parts) it is `libm::hypot`, whose scaling avoids
+    /// the under- and overflow (faithful: within an ulp, and `+∞` for an infinite part, NaN
+    /// included). Both are the same bits on every machine (`√` is correctly rounded). This
+    /// replaced an inlined copy of libm's `hypot` everywhere: W1 −7.0 %, W3 −7.6 % of the
+    /// instructions (BENCHMARKS.md, eighth pass).
     #[inline]
     pub fn norm(self) -> f64 {
-        hypot(self.x, self.y)
+        let s = self.dot(self);
+        if (NORM_SQUARES_LEAST..f64::INFINITY).contains(&s) {
+            libm::sqrt(s)
+        } else {
+            libm::hypot(self.x, self.y)
+        }
     }
 
     /// Dot product.
@@ -295,13 +316,12 @@ fn wrap_far_angle(angle: f64) -> f64 {
     a
 }
 
-// The usual cases of `hypot`, `sincos`, `sin` and `atan` below are inlined copies of the libm
+// The usual cases of `sincos`, `sin` and `atan` below are inlined copies of the libm
 // crate's code (rust-lang/libm 0.2, under MIT or Apache-2.0 as this crate is): the calls and
 // the tests the usual case does not need were 6 % of the W3 step's instructions (BENCHMARKS.md,
 // sixth pass; `cargo bench -p swath-sim --bench step` keeps the W3 step's benchmark). Each is
-// tested against libm itself (`inlined_hypot_matches_libm`, `inlined_kernels_match_libm`), so a
-// libm release that changes its bits fails the tests instead of changing ours. libm's `hypot`
-// is from musl (MIT, Copyright © 2005-2020 Rich Felker, et al.); its `atan`, `k_sin`, `k_cos`
+// tested against libm itself (`inlined_kernels_match_libm`), so a libm release that changes
+// its bits fails the tests instead of changing ours. libm's `atan`, `k_sin`, `k_cos`
 // and the first cases of `rem_pio2` are from FreeBSD's msun (`s_atan.c`, `k_sin.c`, `k_cos.c`,
 // `e_rem_pio2.c`), whose notice is kept here:
 //
@@ -309,41 +329,6 @@ fn wrap_far_angle(angle: f64) -> f64 {
 //   Developed at SunPro, a Sun Microsystems, Inc. business.
 //   Permission to use, copy, modify, and distribute this software is freely granted,
 //   provided that this notice is preserved.
-
-/// `libm::hypot(x, y)`, bit for bit, its usual case with fewer tests. libm (0.2, `hypot.rs`,
-/// from musl's `hypot.c`) orders `|x| ≥ |y|`, returns early for an infinite or NaN part, a zero
-/// `y` or exponents more than 64 apart, scales parts beyond `2^±(450…510)` by `2^∓700`, and
-/// returns `z · √(ly + lx + hy + hx)` from the exact squares `(h, l)` of the parts (`z` = 1
-/// unscaled). Where both biased exponents are within `0x23d..=0x5fd` and at most 64 apart,
-/// none of the early returns or scalings applies (`ey ≥ 0x23d` makes `y` nonzero and
-/// finite, `ex ≤ 0x5fd` makes `x` finite), so libm computes the same squares and sum, and
-/// multiplies by 1, which is exact: the same bits without the other tests. Every other case
-/// goes to libm; the test `inlined_hypot_matches_libm` checks both against it. Always inlined:
-/// `Vec2::norm` is inlined across crates, and this, left to LLVM, was not (W3 +3 %).
-#[inline(always)]
-fn hypot(x: f64, y: f64) -> f64 {
-    // 2²⁷ + 1: splits a double into two halves whose products are exact.
-    const SPLIT: f64 = 134217728. + 1.;
-    let sq = |x: f64| {
-        let xc = x * SPLIT;
-        let xh = x - xc + xc;
-        let xl = x - xh;
-        let hi = x * x;
-        let lo = xh * xh - hi + 2. * xh * xl + xl * xl;
-        (hi, lo)
-    };
-    let (mut ux, mut uy) = (x.to_bits() & (u64::MAX >> 1), y.to_bits() & (u64::MAX >> 1));
-    if ux < uy {
-        core::mem::swap(&mut ux, &mut uy);
-    }
-    let (ex, ey) = (ux >> 52, uy >> 52);
-    if ey >= 0x23d && ex <= 0x5fd && ex - ey <= 64 {
-        let (hx, lx) = sq(f64::from_bits(ux));
-        let (hy, ly) = sq(f64::from_bits(uy));
-        return libm::sqrt(ly + lx + hy + hx);
-    }
-    libm::hypot(x, y)
-}
 
 /// `libm::sincos(x)`, bit for bit, with its usual cases inlined. libm's `sincos` (FreeBSD's
 /// `s_sin.c`) returns `(k_sin(x, 0, 0), k_cos(x, 0))` for `2⁻²⁷√2 ≤ |x| ≲ π/4` (the high word
@@ -706,26 +691,38 @@ mod tests {
         }
     }
 
-    /// The inlined `hypot` gives libm's bits: parts at random over all their bits (every
-    /// exponent alike) and over the usual range, either side of the cut-offs (exponents 0x23d
-    /// and 0x5fd, 64 apart), equal parts, zeros, subnormals, infinities and NaN, in every order
-    /// and sign.
+    /// `Vec2::norm` is within 2.3·10⁻¹⁶ of the length, relative (checked against libm's
+    /// `hypot`, itself within an ulp, and against the exact length where the squares are
+    /// exact), never below the larger component, and libm's `hypot` itself for tiny, huge,
+    /// infinite and NaN parts: parts at random over all their bits and over the usual range,
+    /// either side of the cut-offs, zeros, subnormals, infinities and NaN, in every order and
+    /// sign.
     #[test]
-    fn inlined_hypot_matches_libm() {
+    fn norm_is_within_its_bound_of_the_length() {
         let check = |x: f64, y: f64| {
             for (a, b) in [(x, y), (y, x), (-x, y), (x, -y), (-y, -x)] {
-                let (h, e) = (hypot(a, b), libm::hypot(a, b));
-                assert!(h.to_bits() == e.to_bits() || (h.is_nan() && e.is_nan()), "hypot({a:e}, {b:e})");
+                let (n, h) = (Vec2::new(a, b).norm(), libm::hypot(a, b));
+                let s = a * a + b * b;
+                if !(NORM_SQUARES_LEAST..f64::INFINITY).contains(&s) {
+                    assert!(n.to_bits() == h.to_bits() || (n.is_nan() && h.is_nan()), "|({a:e}, {b:e})|");
+                    continue;
+                }
+                // Both within their bounds of the exact length: apart by at most their sum.
+                assert!((n - h).abs() <= 4.6e-16 * h, "|({a:e}, {b:e})| = {n:e}, hypot {h:e}");
+                assert!(n >= a.abs().max(b.abs()), "|({a:e}, {b:e})| = {n:e} below a part");
             }
         };
         let exponent = |e: u64, mantissa: u64| f64::from_bits(e << 52 | mantissa);
-        let specials = [0.0, 5e-324, 1e-310, 1.0, 3.0, f64::MAX, f64::INFINITY, f64::NAN];
-        let cuts =
-            [0x23c_u64, 0x23d, 0x23e, 0x3ff, 0x5fc, 0x5fd, 0x5fe].map(|e| exponent(e, 0x8_0000_0000_0001));
-        for &a in specials.iter().chain(&cuts) {
-            for &b in specials.iter().chain(&cuts) {
+        let specials =
+            [0.0, 5e-324, 1e-310, 1e-146, 1e-145, 1.0, 3.0, 1e154, f64::MAX, f64::INFINITY, f64::NAN];
+        for &a in &specials {
+            for &b in &specials {
                 check(a, b);
             }
+        }
+        // Exact squares and sum (small integers): the root of an exact square is exact.
+        for (a, b, c) in [(3.0, 4.0, 5.0), (5.0, 12.0, 13.0), (20.0, 21.0, 29.0), (0.75, 1.0, 1.25)] {
+            assert_eq!(Vec2::new(a, b).norm(), c);
         }
         let mut state = 0x9e37_79b9_7f4a_7c15_u64;
         let mut next = || {
@@ -736,10 +733,10 @@ mod tests {
         };
         for _ in 0..300_000 {
             let (a, b) = (next(), next());
-            // Any bits; then the usual range; then exponents at and about 64 apart.
+            // Any bits; then exponents within 2^±480 (every square normal); then up to 64 apart.
             check(f64::from_bits(a), f64::from_bits(b));
-            let (ea, m) = (0x23d + a % (0x5fd - 0x23d + 1), a & ((1 << 52) - 1));
-            check(exponent(ea, m), exponent(0x23d + b % (0x5fd - 0x23d + 1), b & ((1 << 52) - 1)));
+            let (ea, m) = (0x21f + a % 960, a & ((1 << 52) - 1));
+            check(exponent(ea, m), exponent(0x21f + b % 960, b & ((1 << 52) - 1)));
             let eb = (ea + 62 + b % 5).min(0x7fe);
             check(exponent(ea, m), exponent(eb, b & ((1 << 52) - 1)));
         }

@@ -567,11 +567,12 @@ impl WallServo {
     }
 }
 
-/// `v.norm() >= length`, without the `hypot` where `2(|v.x| + |v.y|) < length`: `|v|` is at
-/// most `|v.x| + |v.y|`, whose computed sum is within half an ulp of it, and `hypot` is within
-/// an ulp of `|v|` (for subnormal sums too, an ulp being then the absolute `2⁻¹⁰⁷⁴`), so the
-/// computed length is at most twice the computed sum, and below `length`. Otherwise (NaN
-/// components included) it is the `hypot` comparison itself.
+/// `v.norm() >= length`, without the norm where `2(|v.x| + |v.y|) < length`: `|v|` is at
+/// most `|v.x| + |v.y|`, whose computed sum is within half an ulp of it, and [`Vec2::norm`]
+/// is within 2.3·10⁻¹⁶ of `|v|`, relative (within an ulp for tiny parts, libm's `hypot`, an
+/// ulp of a subnormal being the absolute `2⁻¹⁰⁷⁴`), so the computed length is at most twice
+/// the computed sum, and below `length`. Otherwise (NaN components included) it is the norm
+/// comparison itself.
 fn at_least(v: Vec2, length: f64) -> bool {
     if 2.0 * (libm::fabs(v.x) + libm::fabs(v.y)) < length {
         return false;

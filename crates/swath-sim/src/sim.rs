@@ -1206,9 +1206,10 @@ struct WallClearance {
 fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearance) -> bool {
     let step = to.position() - from.position();
     // The test below on `reach = distance − length`, made first with `2(|Δx| + |Δy|)` for the
-    // length: that is at least the computed length (libm's `hypot` is within an ulp of
-    // |Δ| ≤ |Δx| + |Δy|, the sum loses at most half an ulp, and doubling covers both, subnormal
-    // steps included), and subtraction rounds monotonically, so where this test passes, the one
+    // length: that is at least the computed length (`Vec2::norm` is within 2.3e-16 of
+    // |Δ| ≤ |Δx| + |Δy|, relative, or an ulp for tiny parts, the sum loses at most half an
+    // ulp, and doubling covers both, subnormal steps included), and subtraction rounds
+    // monotonically, so where this test passes, the one
     // with the length passes too (and a zero length returns false as well). Most steps end
     // here, without the root.
     let reach_below = clearance.distance - 2.0 * (step.x.abs() + step.y.abs());
@@ -1349,13 +1350,13 @@ fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
 
 /// Relative slack between a computed distance between two robots and the true distance between
 /// their float positions, and on the other roundings of [`pair_floor_after`]: far above the
-/// error of a faithful `hypot` (an ulp, 2.2e-16) of a difference rounded once per component
+/// error of a faithful `hypot` (an ulp, 2.2e-16) or of [`Vec2::norm`] (2.3e-16) of a difference rounded once per component
 /// (half an ulp each), far below any distance the metrics report.
 const DISTANCE_SLACK: f64 = 1e-13;
 
 /// True when every two robots whose true distance is at least `floor` ([`Formation`]'s
-/// `pair_floor`) have a computed distance (a faithful `hypot` of their difference: std's in
-/// [`min_pairwise_distance`], libm's in the contacts) greater than `distance`: neither sweep
+/// `pair_floor`) have a computed distance (std's faithful `hypot` of their difference in
+/// [`min_pairwise_distance`], [`Vec2::norm`] in the contacts) greater than `distance`: neither sweep
 /// can then find a pair at or below it.
 fn surely_farther(floor: f64, distance: f64) -> bool {
     floor * (1.0 - 2.0 * DISTANCE_SLACK) > distance

@@ -320,9 +320,10 @@ impl NearWall<'_> {
 /// (1e6 × [`MAX_LENGTH`]) that it is first moved closer, so that no intermediate overflows.
 const FAR: f64 = 1e15;
 
-/// `v.norm() > FAR`, without the `hypot` where the answer is plain: with both components within
-/// `FAR/4`, `|v| ≤ √2·FAR/4 < FAR/2`, and `hypot` (within an ulp or so) cannot make that exceed `FAR`.
-/// Otherwise (NaN components included) it is the `hypot` comparison itself.
+/// `v.norm() > FAR`, without the norm where the answer is plain: with both components within
+/// `FAR/4`, `|v| ≤ √2·FAR/4 < FAR/2`, and [`Vec2::norm`] (within 2.3·10⁻¹⁶ of it, relative)
+/// cannot make that exceed `FAR`. Otherwise (NaN components included) it is the norm
+/// comparison itself.
 fn beyond_far(v: Vec2) -> bool {
     if libm::fabs(v.x) <= 0.25 * FAR && libm::fabs(v.y) <= 0.25 * FAR {
         return false;

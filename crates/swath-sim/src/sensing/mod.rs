@@ -138,7 +138,7 @@ pub fn true_alpha(predecessor: Pose, follower: Pose) -> f64 {
 /// The true geometry of one link `R_{i−1}`–`R_i` this period: what each robot's relative
 /// sensor reads without noise, and the `α_i` of the error files. The loop computes it once per
 /// link and period and shares it between the two sensors and the ground truth (one `atan`
-/// and one `hypot` instead of four `atan2` and three `hypot`); each part equals, bit for bit, what
+/// and one norm instead of four `atan2` and three norms); each part equals, bit for bit, what
 /// [`true_relative`] and [`true_alpha`] give.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkTruth {
@@ -157,7 +157,7 @@ impl LinkTruth {
         let delta = predecessor.position() - follower.position();
         let range = delta.norm();
         // −delta is follower − predecessor exactly (IEEE subtraction is antisymmetric), and
-        // hypot ignores signs, so the range is the same one; its angle comes with delta's.
+        // the norm ignores signs, so the range is the same one; its angle comes with delta's.
         let (theta, theta_back) = delta.angle_and_opposite();
         LinkTruth {
             to_predecessor: RelativeMeasurement { range, bearing: wrap_angle(theta - follower.phi) },

@@ -269,7 +269,7 @@ fn nearest_disc_hit<'a>(
 ///
 /// Why. Write `ε = 2⁻⁵³`. When the computed `|w|²` exceeds the computed `(b + R)²(1 + 10⁻⁹)`
 /// (`b = best`, `R = max_radius ≥ r`), `|w| ≥ (b + r)(1 + 4·10⁻¹⁰)` (each side is within a few
-/// `ε` of its exact value), so the computed `n = |w|` (a `hypot`, within an ulp) exceeds `r`, and
+/// `ε` of its exact value), so the computed `n = |w|` ([`Vec2::norm`], within `2.3·10⁻¹⁶` of it) exceeds `r`, and
 /// `c = (n − r)(n + r) > 0`. The hit is `t = c/(−w·d + √(r² − |h|²))` with `|d| ≤ 1 + 10ε` (a
 /// sensor's direction: see the module docs, "Where the rays go"), so its denominator is at most `(|w| + r)(1 + 14ε)` and its
 /// numerator at least `(n − r)(n + r)(1 − 3ε)`:
@@ -522,7 +522,7 @@ fn within(bodies: &[(Vec2, f64)], i: usize, centre: Vec2, reach: f64, slack: f64
 /// `c / (−b + √(b² − c))` instead of `−b − √(b² − c)`.
 ///
 /// Most rays of a crowd miss most discs near them, so misses are decided first without the
-/// root of `|w|` (a `hypot`): an origin clearly outside the disc (`|w|² > r²` by a relative
+/// root of `|w|` ([`Vec2::norm`]): an origin clearly outside the disc (`|w|² > r²` by a relative
 /// 10⁻¹², far above the rounding of `|w|²`, so `|w| > r` for certain and `c > 0`) heading away
 /// (`b ≥ 0`), or whose line passes outside it (`r² − |h|² < 0`), misses — exactly the cases the
 /// closed form below returns `None` for, so the results are the same bit for bit.

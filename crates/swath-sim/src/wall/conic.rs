@@ -253,8 +253,7 @@ fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>)
     // At the root `1 = (n0/w)² + (z1/u)²` with `w = u + r0m1 ≥ u`, so with `h = |(n0, z1)|`:
     // `1 ≤ h²/u²` and `1 ≥ h²/w²`, i.e. `h − r0m1 ≤ u ≤ h`; and `u ≥ z1`, and inside the
     // ellipse `u < 1` (`G(1) = g < 0`). Newton climbs from the lower bound.
-    // libm's `hypot` (`Vec2::norm`, inlined), not the platform's (`f64::hypot`): the same
-    // bits on every machine.
+    // `Vec2::norm`, not the platform's `f64::hypot`: the same bits on every machine.
     let h = Vec2::new(n0, z1).norm();
     let mut lo = z1.max(h - r0m1);
     let mut hi = if g < 0.0 { h.min(1.0) } else { h };
