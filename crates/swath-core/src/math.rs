@@ -53,7 +53,7 @@ impl Vec2 {
         if (NORM_SQUARES_LEAST..f64::INFINITY).contains(&s) {
             libm::sqrt(s)
         } else {
-            libm::hypot(self.x, self.y)
+            hypot_scaled(self.x, self.y)
         }
     }
 
@@ -69,10 +69,14 @@ impl Vec2 {
         self.x * other.y - self.y * other.x
     }
 
-    /// Angle of the vector from +x, in (−π, π].
+    /// Angle of the vector from +x, in (−π, π]: `libm::atan2(y, x)`, bit for bit, its usual
+    /// case inlined ([`Vec2::angle_and_opposite`] says how).
     #[inline]
     pub fn angle(self) -> f64 {
-        libm::atan2(self.y, self.x)
+        match self.atan2_ordinary() {
+            Some((z, m)) => atan2_pick(z, m),
+            None => libm::atan2(self.y, self.x),
+        }
     }
 
     /// `(self.angle(), (-self).angle())`: the angles of the vector and of its opposite, with
@@ -86,12 +90,23 @@ impl Vec2 {
     /// calls; a test checks every case against `atan2` bit for bit.
     #[inline]
     pub fn angle_and_opposite(self) -> (f64, f64) {
-        // π − fl(π), as libm's atan2 writes it (1.2246467991473532e-16).
-        const PI_LO: f64 = f64::from_bits(0x3ca1_a626_3314_5c07);
+        match self.atan2_ordinary() {
+            // The opposite's quadrant is `m ^ 3`.
+            Some((z, m)) => (atan2_pick(z, m), atan2_pick(z, m ^ 3)),
+            None => (libm::atan2(self.y, self.x), libm::atan2(-self.y, -self.x)),
+        }
+    }
+
+    /// libm's `atan2(y, x)` before its choice by quadrant, `(z, m)` with `z = atan(|y/x|)`
+    /// and `m = 2·sign(x) + sign(y)` (1 for negative), where none of its special cases applies
+    /// ([`Vec2::angle_and_opposite`]); `None` where one may.
+    // Always inlined: left to LLVM, it was called out of line (W3 +4.3 % instructions).
+    #[inline(always)]
+    fn atan2_ordinary(self) -> Option<(f64, u32)> {
         let (y, x) = (self.y, self.x);
         let (ix, iy) = ((x.to_bits() >> 32) as u32 & 0x7fff_ffff, (y.to_bits() >> 32) as u32 & 0x7fff_ffff);
         // Normal numbers, by the exponent bits of the high words: finite and nonzero (subnormals
-        // take the two calls as well, which is never wrong, only slower).
+        // take libm's call as well, which is never wrong, only slower).
         let normal = |i: u32| i.wrapping_sub(0x0010_0000) < 0x7fe0_0000;
         let ordinary = normal(ix)
             && normal(iy)
@@ -99,18 +114,11 @@ impl Vec2 {
             && ix.wrapping_add(64 << 20) >= iy
             && iy.wrapping_add(64 << 20) >= ix;
         if !ordinary {
-            return (libm::atan2(y, x), libm::atan2(-y, -x));
+            return None;
         }
-        let z = atan(libm::fabs(y / x));
-        // 2·sign(x) + sign(y), as `atan2` numbers the quadrants; the opposite is `m ^ 3`.
+        // As `atan2` numbers the quadrants.
         let m = u32::from(y.is_sign_negative()) | (u32::from(x.is_sign_negative()) << 1);
-        let pick = |m: u32| match m {
-            0 => z,
-            1 => -z,
-            2 => PI - (z - PI_LO),
-            _ => (z - PI_LO) - PI,
-        };
-        (pick(m), pick(m ^ 3))
+        Some((atan(libm::fabs(y / x)), m))
     }
 
     /// The vector rotated by `angle` radians counter-clockwise.
@@ -314,6 +322,27 @@ fn wrap_far_angle(angle: f64) -> f64 {
         a += TAU;
     }
     a
+}
+
+/// `libm::hypot`, for [`Vec2::norm`]'s rare parts, out of line: inlined, LLVM scheduled some
+/// of its work ahead of the test that skips it (W3 +2 % instructions).
+#[cold]
+#[inline(never)]
+fn hypot_scaled(x: f64, y: f64) -> f64 {
+    libm::hypot(x, y)
+}
+
+/// libm's `atan2`'s choice by quadrant `m` ([`Vec2::atan2_ordinary`]) from `z = atan(|y/x|)`.
+#[inline(always)]
+fn atan2_pick(z: f64, m: u32) -> f64 {
+    // π − fl(π), as libm's atan2 writes it (1.2246467991473532e-16).
+    const PI_LO: f64 = f64::from_bits(0x3ca1_a626_3314_5c07);
+    match m {
+        0 => z,
+        1 => -z,
+        2 => PI - (z - PI_LO),
+        _ => (z - PI_LO) - PI,
+    }
 }
 
 // The usual cases of `sincos`, `sin` and `atan` below are inlined copies of the libm
@@ -742,8 +771,6 @@ mod tests {
         }
     }
 
-    /// `angle_and_opposite` gives the bits of `atan2` for the vector and its opposite, over
-    /// every quadrant, the axes, the special values and ratios around its `2^±64` cut-offs.
     /// `same_bits` is equality of the bits: −0 is not 0, a NaN is itself, and each component
     /// counts.
     #[test]
@@ -759,6 +786,9 @@ mod tests {
         assert!(!p.same_bits(Pose::new(1.0, -2.0, 0.0)));
     }
 
+    /// `angle` and `angle_and_opposite` give the bits of `atan2` for the vector and its
+    /// opposite, over every quadrant, the axes, the special values and ratios around its
+    /// `2^±64` cut-offs.
     #[test]
     fn angle_and_opposite_match_atan2() {
         let specials = [
@@ -795,6 +825,11 @@ mod tests {
                 let (a, b) = v.angle_and_opposite();
                 let (ea, eb) = (libm::atan2(y, x), libm::atan2(-y, -x));
                 assert!(a.to_bits() == ea.to_bits() || (a.is_nan() && ea.is_nan()), "({x:e}, {y:e})");
+                let alone = v.angle();
+                assert!(
+                    alone.to_bits() == ea.to_bits() || (alone.is_nan() && ea.is_nan()),
+                    "angle ({x:e}, {y:e})"
+                );
                 assert!(
                     b.to_bits() == eb.to_bits() || (b.is_nan() && eb.is_nan()),
                     "opposite of ({x:e}, {y:e})"

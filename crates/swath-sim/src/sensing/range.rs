@@ -1001,7 +1001,7 @@ impl RangeRing {
         }
         Some(RelativeMeasurement {
             range: shortest.range + target_radius,
-            bearing: wrap_angle(libm::atan2(sy, sx)),
+            bearing: wrap_angle(Vec2::new(sx, sy).angle()),
         })
     }
 }
