@@ -36,6 +36,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::Serialize;
+use swath_core::math::Vec2;
 
 use crate::crowd::{Crowd, CrowdError};
 use crate::record::{CsvRecorder, RunOptions};
@@ -358,14 +359,17 @@ pub fn w2_formation(k: usize, steps: u64) -> Result<Scenario, BenchError> {
     let mut points = String::new();
     for j in 0..n {
         let a = core::f64::consts::TAU * j as f64 / n as f64;
-        let _ = write!(points, "[{:?}, {:?}], ", W2_WALL_RADIUS * a.cos(), W2_WALL_RADIUS * a.sin());
+        // libm's cosine and sine (`Vec2::from_angle`): the same wall on every machine.
+        let u = Vec2::from_angle(a);
+        let _ = write!(points, "[{:?}, {:?}], ", W2_WALL_RADIUS * u.x, W2_WALL_RADIUS * u.y);
     }
     // The polyline's inscribed radius (at the segments' midpoints) is R cos(π/n); the leader
     // starts d_w outside a vertex, which is within R(1 − cos(π/n)) ≈ 7e-4 of its path.
     let wall_distance = 5.0;
     let angle = core::f64::consts::TAU * k as f64 / W2_MAX_FORMATIONS as f64;
     let r = W2_WALL_RADIUS + wall_distance;
-    let (x, y, phi) = (r * angle.cos(), r * angle.sin(), angle + core::f64::consts::FRAC_PI_2);
+    let u = Vec2::from_angle(angle);
+    let (x, y, phi) = (r * u.x, r * u.y, angle + core::f64::consts::FRAC_PI_2);
     let mounts: Vec<String> = (0..8).map(|j| format!("{:?}", f64::from(j - 3) * FRAC_PI_4)).collect();
     let text = format!(
         r#"

@@ -374,7 +374,10 @@ impl Coverage {
 
     /// The two ends of the tool of a robot at `p`, world frame.
     fn tool_ends(&self, p: Pose) -> [Vec2; 2] {
-        let n = Vec2::new(-p.phi.sin(), p.phi.cos()) * (0.5 * self.spec.tool_width);
+        // The heading's unit vector by libm (`Pose::heading`), not the platform's sine and
+        // cosine: the same swept area on every machine.
+        let h = p.heading();
+        let n = Vec2::new(-h.y, h.x) * (0.5 * self.spec.tool_width);
         [p.position() + n, p.position() - n]
     }
 

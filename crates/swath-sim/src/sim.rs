@@ -1326,11 +1326,11 @@ fn sort_kept_order(sweep: &mut [SweepEntry]) {
     }
 }
 
-/// The smallest distance between two robots' centres (`hypot` of their difference), exactly:
-/// a sweep along the wider axis (`sweep`, from [`sort_along_wider_axis`]) prunes the pairs
-/// farther apart on it than the best so far (a pair `gap` apart on the axis is at least `gap`
-/// apart, and a faithfully rounded `hypot` is at least its larger component, a float below the
-/// true length; [`clearly_farther`] never rejects a pair closer than the best). O(n log n) for
+/// The smallest distance between two robots' centres ([`Vec2::norm`] of their difference),
+/// exactly: a sweep along the wider axis (`sweep`, from [`sort_along_wider_axis`]) prunes the
+/// pairs farther apart on it than the best so far (a pair `gap` apart on the axis is at least
+/// `gap` apart, and the norm is at least its larger component, a float below the true length;
+/// [`clearly_farther`] never rejects a pair closer than the best). O(n log n) for
 /// spread-out formations; infinite for fewer than two robots.
 fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
     let mut best = f64::INFINITY;
@@ -1341,7 +1341,7 @@ fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
             }
             let delta = b.position - a.position;
             if !clearly_farther(delta, best) {
-                best = best.min(delta.x.hypot(delta.y));
+                best = best.min(delta.norm());
             }
         }
     }
@@ -1626,7 +1626,7 @@ mod tests {
     }
 
     proptest! {
-        /// The sweep's minimum is the minimum of every pair's `hypot` bit for bit, with robots on
+        /// The sweep's minimum is the minimum of every pair's norm bit for bit, with robots on
         /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread; and the
         /// bound it leaves, carried through moves, stays below every pair's computed distance
         /// (std's and libm's `hypot`) after them: moves apart, or together (one displacement for
@@ -1660,7 +1660,7 @@ mod tests {
                 least
             };
             let (std_hypot, libm_hypot) = (|d: Vec2| d.x.hypot(d.y), |d: Vec2| d.norm());
-            let exact = every_pair(&rows, &std_hypot);
+            let exact = every_pair(&rows, &libm_hypot);
             let mut sweep = Vec::new();
             let least = min_pairwise_distance(sort_along_wider_axis(&mut sweep, &rows));
             prop_assert_eq!(least.to_bits(), exact.to_bits());

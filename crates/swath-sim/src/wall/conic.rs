@@ -27,7 +27,10 @@ impl Conic {
 
     /// The point of parameter `t`, `(cx + a cos t, cy + b sin t)`.
     pub(super) fn point_at(&self, t: f64) -> Vec2 {
-        Vec2::new(self.center.x + self.semi.x * t.cos(), self.center.y + self.semi.y * t.sin())
+        // libm's cosine and sine (`Vec2::from_angle`), not the platform's: the same outline,
+        // and so the same validation and ray margin, on every machine.
+        let u = Vec2::from_angle(t);
+        Vec2::new(self.center.x + self.semi.x * u.x, self.center.y + self.semi.y * u.y)
     }
 
     /// `b²/a` with `b` the smaller semi-axis (`r` for a circle).
@@ -69,9 +72,8 @@ impl Conic {
         let t = match toward {
             // The centre of a circle is equidistant from every point: take t = 0.
             None => 0.0,
-            Some(v) if self.is_circle() => wrap_angle(v.angle()),
-            // atan2 gives −π for (−x, −0); the project wraps to (−π, π].
-            Some(v) => wrap_angle(v.y.atan2(v.x)),
+            // atan2 (libm's, as everywhere) gives −π for (−x, −0); the project wraps to (−π, π].
+            Some(v) => wrap_angle(v.angle()),
         };
         (q, t)
     }

@@ -50,7 +50,8 @@ impl SineWall {
         x_range: (f64, f64),
         n: usize,
     ) -> SineWall {
-        let y = |x: f64| offset + amplitude * (frequency * x).sin();
+        // libm's sine, not the platform's (here and below): the same wall on every machine.
+        let y = |x: f64| offset + amplitude * libm::sin(frequency * x);
         let points: Vec<Vec2> = abscissae(x_range, n).map(|x| Vec2::new(x, y(x))).collect();
         let step = (x_range.1 - x_range.0) / n as f64;
         let fh = frequency * step;
@@ -66,7 +67,7 @@ impl SineWall {
     }
 
     fn y(&self, x: f64) -> f64 {
-        self.offset + self.amplitude * (self.frequency * x).sin()
+        self.offset + self.amplitude * libm::sin(self.frequency * x)
     }
 
     pub(super) fn chain(&self) -> &Chain {
@@ -115,7 +116,7 @@ impl SineWall {
         let hi = (xq + 2.0 * self.step).min(x1);
         let (a, f) = (self.amplitude, self.frequency);
         let g = |x: f64| {
-            let (s, c) = (f * x).sin_cos();
+            let (s, c) = libm::sincos(f * x);
             let dy = self.offset + a * s - p.y;
             let slope = a * f * c;
             let curv = -a * f * f * s;
