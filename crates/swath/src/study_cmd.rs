@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use swath_core::math::Vec2;
 use swath_plot::study::{HeatPanel, LinePanel, Panel, Series, StudyFigure, write_study_figure};
 use swath_sweep::{Experiment, Shard, SweepOptions};
 
@@ -303,7 +304,8 @@ fn initial_offset(t: &Columns) -> StudyFigure {
     let mut bins: BTreeMap<i64, (f64, usize)> = BTreeMap::new();
     for r in 0..t.rows.len() {
         if let (Some(x), Some(y), Some(c)) = (dx[r], dy[r], converged[r]) {
-            let e = bins.entry(x.hypot(y).round() as i64).or_default();
+            // `Vec2::norm`, not the platform's `hypot`: the same bins on every machine.
+            let e = bins.entry(Vec2::new(x, y).norm().round() as i64).or_default();
             e.0 += c;
             e.1 += 1;
         }
