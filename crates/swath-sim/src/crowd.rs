@@ -638,8 +638,6 @@ impl Crowd {
     }
 }
 
-/// Runs `phase` on every member, in parallel when the current rayon pool has more than one
-/// thread, and returns the first error in formation order.
 /// Runs `task` on every member: in parallel on the current rayon pool when it has more than one
 /// thread, else in order, stopping after a control error (the moves of the others still run
 /// when one move fails, so that the observer's view of the period is whole, as in parallel).

@@ -157,6 +157,17 @@ impl NearList {
         self.blocks.clear();
         self.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
     }
+
+    /// Each block with its run of the segments, in order (the blocks cover the segments; a
+    /// block longer than what is left ends the walk).
+    fn blocks(&self) -> impl Iterator<Item = (&NearBlock, &[NearSegment])> {
+        let mut rest = &self.segments[..];
+        self.blocks.iter().map_while(move |block| {
+            let (segments, after) = rest.split_at_checked(block.len as usize)?;
+            rest = after;
+            Some((block, segments))
+        })
+    }
 }
 
 /// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
@@ -711,10 +722,7 @@ impl Chain {
         let start = origin - dir * snap;
         let limit = max_range + 2.0 * snap;
         let mut best: Option<(f64, u32)> = None;
-        let mut rest = &near.segments[..];
-        for block in &near.blocks {
-            let Some((segments, after)) = rest.split_at_checked(block.len as usize) else { break };
-            rest = after;
+        for (block, segments) in near.blocks() {
             // The whole block beyond the margin on one side of the ray's line: each of its
             // segments would be skipped below.
             if dir.cross(block.centre).abs() > block.reach + side_margin {
@@ -922,11 +930,8 @@ pub(crate) mod tests {
         let mut near = NearList::default();
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
         let margin = near.side_margin;
-        let mut rest = &near.segments[..];
         let mut skipped = 0;
-        for head in &near.blocks {
-            let (block, after) = rest.split_at(head.len as usize);
-            rest = after;
+        for (head, block) in near.blocks() {
             if dir.cross(head.centre).abs() > head.reach + margin {
                 skipped += 1;
                 for s in block {
@@ -1060,10 +1065,7 @@ pub(crate) mod tests {
         assert!(near.side_margin >= side_margin(chain.size(&near.segments), centre, chain.snap()));
         // Its blocks cover the list, each within its cell's reach.
         assert_eq!(near.blocks.iter().map(|b| b.len as usize).sum::<usize>(), near.segments.len());
-        let mut rest = &near.segments[..];
-        for head in &near.blocks {
-            let (block, after) = rest.split_at(head.len as usize);
-            rest = after;
+        for (head, block) in near.blocks() {
             for s in block {
                 for p in [s.pa, s.pb] {
                     assert!((p - head.centre).norm() <= head.reach);
