@@ -20,7 +20,10 @@
 //! offset of a convex corner or of a wall's end is such an arc — until a sensor ahead of its side
 //! sensor sees the wall, and resumes ([`ServoEvent::Resume`]) in a new frame. A wall ahead closer
 //! than `d_w` is a concave corner ([`ServoEvent::Corner`]): it turns in place away from the wall
-//! until the front is clear, then resumes. No input produces a non-finite command.
+//! until the front is clear, then resumes. A corner entered again within `d_w` of where the last
+//! one began (no progress since) goes on with that one's turn, so that a full turn in one place
+//! stalls ([`ServoEvent::Stalled`]) however often a noisy front reading let it resume in between.
+//! No input produces a non-finite command.
 
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
@@ -113,7 +116,8 @@ pub enum ServoMode {
     Turn,
     /// A wall ahead closer than `d_w` (a concave corner): turning in place away from the wall.
     Corner,
-    /// The track is used up, or a full turn found nothing: standing still.
+    /// The track is used up, or a full turn found nothing (nor cleared a concave corner):
+    /// standing still.
     Stalled,
 }
 
@@ -204,6 +208,9 @@ pub struct WallServo {
     last_odometry: Pose,
     track: VecDeque<Vec2>,
     turned: f64,
+    /// Where (odometry) the concave corner being turned in began: a corner entered again
+    /// closer than `d_w` to it is the same one, and its turn goes on counting.
+    corner_at: Option<Vec2>,
 }
 
 impl WallServo {
@@ -228,6 +235,7 @@ impl WallServo {
             last_odometry: initial_odometry,
             track: VecDeque::new(),
             turned: 0.0,
+            corner_at: None,
         }
     }
 
@@ -347,7 +355,14 @@ impl WallServo {
             self.mode = ServoMode::Corner;
             out.event = Some(ServoEvent::Corner);
             self.points.clear();
-            self.turned = 0.0;
+            // A resume on a single clear front reading (a dropout, an outlier) meets the same
+            // wall the next period: without progress since the corner began, its turn goes on
+            // toward the full turn that stalls, so corner ↔ resume cannot repeat forever.
+            let here = input.odometry.position();
+            if self.corner_at.is_none_or(|at| at_least(here - at, p.wall_distance)) {
+                self.corner_at = Some(here);
+                self.turned = 0.0;
+            }
             return self.corner(input, out);
         }
         if self.mode != ServoMode::KeepGoing {
@@ -474,6 +489,7 @@ impl WallServo {
             out.event = Some(ServoEvent::Reacquire);
             self.points.clear();
             self.turned = 0.0;
+            self.corner_at = None;
             return self.turn(input, out);
         }
         self.backtrack_along_track(input.odometry, out)
@@ -776,6 +792,64 @@ mod tests {
         assert!(pose.phi.abs() < 1e-3);
         assert!(outs.iter().filter(|o| o.frame_switch.is_some()).count() >= 9);
         assert!(outs.iter().all(|o| o.command.is_finite()));
+    }
+
+    /// Regression (corner-loop): a concave corner whose front reading went missing now and then
+    /// (the Robotarium preset's dropouts and outliers) resumed on each such reading, met the
+    /// wall again the next period and began a new turn count: at field-ellipse's pass-2 start
+    /// (two robots, robotarium) the leader turned on the spot from 482.6 s to the end at 600 s,
+    /// 219 corners, and never stalled. Corners entered again in place now share one turn.
+    #[test]
+    fn corner_resumed_on_missing_front_readings_stalls_after_one_full_turn() {
+        // The wall 1 ahead (< d_w = 2) in every direction, the front reading missing one
+        // period in ten: nine turning periods at ω = v_0/d_w = 0.5 rad/s (0.005 rad a period),
+        // then a resume. A full turn is ⌈2π/0.005⌉ = 1257 turning periods, 139·9 + 6: 140
+        // corners, the stall in the 140th, at period 139·10 + 6 = 1396 (checked before turning).
+        let p = params();
+        let mut servo = WallServo::new(p, Pose::default());
+        let mut pose = Pose::default();
+        let side = WallReturn { mount_angle: FRAC_PI_2, range: 1.0 };
+        let front = WallReturn { mount_angle: 0.0, range: 1.0 };
+        let (mut corners, mut resumes, mut stalled_at) = (0, 0, None);
+        for k in 0..10_000_u32 {
+            let returns = if k % 10 == 9 { alloc::vec![side] } else { alloc::vec![front, side] };
+            let out = servo.step(ServoInput { odometry: pose, returns: &returns });
+            corners += usize::from(out.event == Some(ServoEvent::Corner));
+            resumes += usize::from(out.event == Some(ServoEvent::Resume));
+            if out.event == Some(ServoEvent::Stalled) {
+                stalled_at = Some(k);
+                break;
+            }
+            pose = arc_step(pose, out.command.v, out.command.omega, p.dt);
+        }
+        assert_eq!(stalled_at, Some(1396), "{corners} corners, {resumes} resumes");
+        assert_eq!((corners, resumes), (140, 139));
+        assert_eq!(servo.mode(), ServoMode::Stalled);
+        // It turned in place: one full turn (the last partial cycle included), never moving.
+        assert!(pose.position().norm() < 1e-12, "{pose:?}");
+    }
+
+    /// A corner entered d_w or more from where the last one began is a new corner: its turn
+    /// counts from 0 (two corners of three quarter turns each, 2 apart, do not stall).
+    #[test]
+    fn corner_after_progress_counts_its_turn_afresh() {
+        let p = params();
+        let mut servo = WallServo::new(p, Pose::default());
+        let front = WallReturn { mount_angle: 0.0, range: 1.0 };
+        let side = WallReturn { mount_angle: FRAC_PI_2, range: 1.0 };
+        // 0.75·2π at 0.005 rad a period: 943 turning periods, then the front clears.
+        let mut stalled = false;
+        for at in [Pose::new(0.0, 0.0, 0.0), Pose::new(p.wall_distance, 0.0, 0.0)] {
+            let mut pose = at;
+            for k in 0..944 {
+                let returns = if k < 943 { alloc::vec![front, side] } else { alloc::vec![side] };
+                let out = servo.step(ServoInput { odometry: pose, returns: &returns });
+                stalled |= out.event == Some(ServoEvent::Stalled);
+                pose = arc_step(pose, out.command.v, out.command.omega, p.dt);
+            }
+            assert_ne!(servo.mode(), ServoMode::Corner, "the front cleared");
+        }
+        assert!(!stalled);
     }
 
     #[test]

@@ -47,7 +47,8 @@
 //! far pass away from them with radius `(L − overlap)/2`, slowed so the outermost robot keeps
 //! the servo speed. A pass ends when the point a tool width ahead of the formation's middle
 //! leaves the core (the last lap's inner track, a closed polygon), once it has been in it (or
-//! two swaths on), or when the servo loses the virtual wall. After each pass the leader
+//! two swaths on), or when the servo loses the virtual wall, or at once when it stalls (it then
+//! stands still; a stalled lap ends the mission). After each pass the leader
 //! estimates, by casting from the edge of its new swath across the core, how much uncovered
 //! depth another pass would find; it stops (mission done) when the mean depth is below half a
 //! swath, where a pass would add more overlap than coverage, or when the pass was shorter than
@@ -155,6 +156,8 @@ pub struct Mission {
     next_wall: Option<(Vec<Vec2>, bool)>,
     /// The servo declared the wall lost last period.
     lost: bool,
+    /// The servo stalled last period: it stands still from now on.
+    stalled: bool,
     /// The leader has stepped into the core once, for pass 1.
     stepped_in: bool,
     /// The pass's probe (a tool ahead of the formation's middle) has been inside the core.
@@ -203,6 +206,7 @@ impl Mission {
             events: Vec::new(),
             next_wall: None,
             lost: false,
+            stalled: false,
             stepped_in: false,
             probe_was_inside: false,
             home: None,
@@ -233,6 +237,12 @@ impl Mission {
         self.lost = true;
     }
 
+    /// The leader's servo stalled this period (a full turn found no wall, or did not clear a
+    /// concave corner): the segment under way ends, since the servo stands still from now on.
+    pub fn servo_stalled(&mut self) {
+        self.stalled = true;
+    }
+
     /// Laps and passes completed.
     pub fn counts(&self) -> (u32, u32) {
         (self.laps, self.passes)
@@ -261,6 +271,7 @@ impl Mission {
     /// lost the wall this period.
     pub fn plan(&mut self, est: Pose) -> Plan {
         let servo_lost = std::mem::take(&mut self.lost);
+        let servo_stalled = std::mem::take(&mut self.stalled);
         if let Some(last) = self.last_phi {
             self.heading += wrap_angle(est.phi - last);
         }
@@ -273,6 +284,11 @@ impl Mission {
         let sign = self.lap_wall_sign();
         match self.phase {
             Phase::Lap => {
+                if servo_stalled {
+                    // No lap can close with a servo that stands still.
+                    self.finish();
+                    return self.plan_after_change();
+                }
                 if self.home.is_none() && self.settled(est) {
                     // R_n's track of this lap starts here too, so that it closes on itself.
                     self.home = Some((est.position(), self.heading));
@@ -325,7 +341,8 @@ impl Mission {
                 // Not at the pass's start, where the probe may not be in the core yet: once it
                 // has been in, or two swaths on.
                 let under_way = self.probe_was_inside || self.travelled > 2.0 * self.swath();
-                if (outside || servo_lost) && under_way && self.travelled > self.tool {
+                // A stalled servo ends the pass wherever it is (it stands still from now on).
+                if servo_stalled || ((outside || servo_lost) && under_way && self.travelled > self.tool) {
                     self.end_pass(far);
                     return self.plan_after_change();
                 }

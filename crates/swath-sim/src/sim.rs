@@ -593,8 +593,12 @@ impl Formation {
                 // The leader knows its pose only from odometry (in the frame where it started).
                 let out = servo.step(ServoInput { odometry: odometry.0.pose(), returns: &self.returns });
                 self.metrics.lost_contact_events += u64::from(out.event == Some(ServoEvent::Lost));
-                if let Some(m) = self.mission.as_deref_mut().filter(|_| out.event == Some(ServoEvent::Lost)) {
-                    m.servo_lost();
+                if let Some(m) = self.mission.as_deref_mut() {
+                    match out.event {
+                        Some(ServoEvent::Lost) => m.servo_lost(),
+                        Some(ServoEvent::Stalled) => m.servo_stalled(),
+                        _ => {}
+                    }
                 }
                 self.metrics.fold_rejections += u64::from(out.fold_rejected);
                 (out.command, out.frame_switch, out.event)

@@ -110,6 +110,52 @@ fn field_ellipse_with_robotarium_sensing() {
     assert!(c.overlap_fraction < 0.15, "{}", c.overlap_fraction);
 }
 
+/// Counts the leader's events by name.
+#[derive(Default)]
+struct Events(Vec<(f64, String)>);
+
+impl swath_sim::sim::Observer for Events {
+    fn on_event(&mut self, t: f64, robot: usize, event: &str) -> std::io::Result<()> {
+        if robot == 1 {
+            self.0.push((t, event.to_owned()));
+        }
+        Ok(())
+    }
+}
+
+impl Events {
+    fn count(&self, name: &str) -> usize {
+        self.0.iter().filter(|(_, e)| e == name).count()
+    }
+}
+
+/// Regression (corner-loop): field-ellipse, two robots, robotarium. Pass 2's virtual wall (R_n's
+/// pass-1 track shifted by L) has a spurious segment 1.1 ahead of the leader where it starts
+/// (482.6 s), closer than d_w = 4: a concave corner. Each missing or outlying front reading
+/// (3.5 % dropouts, 1.4 % outliers) let the corner resume and the next period enter it again
+/// with its turn count reset, so the full turn that stalls never came: 219 corners there (239 in
+/// the run), the leader turning on the spot until 600 s, the mission never done (97.2 %).
+/// Re-entries in place now share one turn: it stalls after a full turn (measured at 511.3 s, 80
+/// corners in the run, 60 of them there), and a stalled servo ends the pass, whose few metres
+/// end the mission.
+#[test]
+fn corner_loop_at_a_pass_start_stalls_and_the_mission_ends() {
+    let set = ["formation.followers=1".to_string(), "sensing.preset=\"robotarium\"".to_string()];
+    let (scenario, _) = load("field-ellipse", &set, None).expect("built-in");
+    let mut events = Events::default();
+    let m = Simulation::new(scenario).expect("scenario").run(&mut events).expect("run");
+    let c = m.coverage.expect("coverage");
+    let done = c.progress.iter().find(|s| s.segment == "done").expect("the mission ends");
+    // One full turn in place at ω = v_0/d_w = 0.25 rad/s is 25 s of turning.
+    assert!(done.t < 540.0, "done at {} s", done.t);
+    assert_eq!(segments(&c, "pass "), 2, "{:?}", c.progress);
+    assert_eq!(events.count("stalled"), 1);
+    // 239 in the run before, 80 now (20 of them before pass 2, which the change leaves alone).
+    assert!(events.count("corner") <= 100, "{} corners", events.count("corner"));
+    assert!(c.covered_fraction.unwrap() >= 0.97, "{:?}", c.covered_fraction);
+    assert_eq!((m.wall_collisions, m.robot_collisions), (0, 0));
+}
+
 /// Laps the fold test allows on a field whose smallest radius of curvature is `rho`: lap k's
 /// inner track (`R_n`'s) lies `o_k = d_w + (n − 1)·L + (k − 1)·(n·L − overlap)` inside the
 /// boundary, and another lap is made while `o_{k+1}` stays under `rho` (lap 1 always).
