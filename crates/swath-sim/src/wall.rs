@@ -27,19 +27,19 @@ use core::f64::consts::TAU;
 use swath_core::math::Vec2;
 
 use chain::{Chain, KeptNear, NearList};
-use conic::{Conic, ConicFrom};
+use conic::{Conic, ConicFrom, RootTrack};
 use sine::SineWall;
 
 /// Where a robot's last closest-point search on the wall ended, to start the next one from
 /// ([`Wall::distance_from`]): for a query point that moves a little between queries (a
-/// robot's, once a period) an ellipse's Newton search takes about half the evaluations, and a
+/// robot's, once a period) an ellipse's Newton search takes about a third of the evaluations, and a
 /// polyline's tree search visits fewer boxes. Any hint gives the closest point of an ellipse
 /// to within rounding and of a polyline bit for bit; a hint kept for one query sequence gives
 /// the same bits on every run of it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct NearestHint {
-    /// An ellipse's: the root `u` of the last search that had one (`conic::root_and_evaluations`).
-    root: Option<f64>,
+    /// An ellipse's: the roots `u` of its searches (`conic::root_and_evaluations`).
+    root: RootTrack,
     /// A polyline's: the index of the last closest segment.
     segment: Option<u32>,
 }
@@ -646,7 +646,7 @@ impl Wall {
 
     /// [`Wall::distance`] for a point that moves a little between calls (a robot's, once a
     /// period), the search on an ellipse started where `hint`'s last one ended, and `hint`
-    /// updated ([`NearestHint`]): the same distance to within rounding, in about half the
+    /// updated ([`NearestHint`]): the same distance to within rounding, in about a third of the
     /// evaluations; on a polyline the search bounded by the last closest segment's distance,
     /// the same bits for fewer boxes. Other shapes ignore the hint.
     pub fn distance_from(&self, p: Vec2, hint: &mut NearestHint) -> f64 {

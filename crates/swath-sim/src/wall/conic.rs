@@ -13,12 +13,35 @@ pub(super) struct Conic {
     semi: Vec2,
     /// On-wall band along a ray, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
+    /// The semi-axes as [`closest_first_quadrant`] takes them, with its constants.
+    ordered: OrderedAxes,
+}
+
+/// An ellipse's semi-axes larger first (`e0 ≥ e1`, `swap` when that is `(b, a)`), and the
+/// constants of [`closest_first_quadrant`] that depend on them alone, computed once (the same
+/// operations as in each search before: the same bits): `r0 = (e0/e1)²` and
+/// `r0 − 1 = ((e0 − e1)/e1)((e0 + e1)/e1)`, without cancellation.
+#[derive(Debug, Clone, Copy)]
+struct OrderedAxes {
+    swap: bool,
+    e0: f64,
+    e1: f64,
+    r0: f64,
+    r0m1: f64,
+}
+
+impl OrderedAxes {
+    fn new(semi: Vec2) -> OrderedAxes {
+        let swap = semi.y > semi.x;
+        let (e0, e1) = if swap { (semi.y, semi.x) } else { (semi.x, semi.y) };
+        OrderedAxes { swap, e0, e1, r0: (e0 / e1) * (e0 / e1), r0m1: ((e0 - e1) / e1) * ((e0 + e1) / e1) }
+    }
 }
 
 impl Conic {
     pub(super) fn new(center: Vec2, semi: Vec2) -> Conic {
         let scale = (center.x.abs() + semi.x).max(center.y.abs() + semi.y);
-        Conic { center, semi, snap: ON_WALL_RELATIVE * scale }
+        Conic { center, semi, snap: ON_WALL_RELATIVE * scale, ordered: OrderedAxes::new(semi) }
     }
 
     fn is_circle(&self) -> bool {
@@ -68,7 +91,7 @@ impl Conic {
 
     /// Closest point on the curve and its parameter `t` (radians, in (−π, π]).
     pub(super) fn closest_point(&self, p: Vec2) -> (Vec2, f64) {
-        let (q, toward) = self.nearest(p, &mut None);
+        let (q, toward) = self.nearest(p, &mut RootTrack::default());
         let t = match toward {
             // The centre of a circle is equidistant from every point: take t = 0.
             None => 0.0,
@@ -80,12 +103,12 @@ impl Conic {
 
     /// Closest point on the curve, without its parameter (`Wall::distance` needs no angle).
     pub(super) fn closest(&self, p: Vec2) -> Vec2 {
-        self.nearest(p, &mut None).0
+        self.nearest(p, &mut RootTrack::default()).0
     }
 
     /// [`Conic::closest`] with the search started from `root`, the root of the last search
     /// (`None` for none yet), which it updates ([`super::NearestHint`]).
-    pub(super) fn closest_from(&self, p: Vec2, root: &mut Option<f64>) -> Vec2 {
+    pub(super) fn closest_from(&self, p: Vec2, root: &mut RootTrack) -> Vec2 {
         self.nearest(p, root).0
     }
 
@@ -99,7 +122,7 @@ impl Conic {
     ///
     /// `start` is where the root search starts ([`root`]), `None` for its lower bound; it is
     /// set to the root found when there was one to find (else left as it is).
-    fn nearest(&self, p: Vec2, start: &mut Option<f64>) -> (Vec2, Option<Vec2>) {
+    fn nearest(&self, p: Vec2, start: &mut RootTrack) -> (Vec2, Option<Vec2>) {
         let mut rel = p - self.center;
         if beyond_far(rel) {
             let dist = rel.norm();
@@ -117,15 +140,11 @@ impl Conic {
         }
         // Eberly's algorithm wants the larger semi-axis first and a point in the first quadrant;
         // symmetry restores the signs.
-        let swap = self.semi.y > self.semi.x;
-        let (e0, e1, y0, y1) = if swap {
-            (self.semi.y, self.semi.x, rel.y, rel.x)
-        } else {
-            (self.semi.x, self.semi.y, rel.x, rel.y)
-        };
-        let (x0, x1) = closest_first_quadrant(e0, e1, y0.abs(), y1.abs(), start);
+        let axes = &self.ordered;
+        let (y0, y1) = if axes.swap { (rel.y, rel.x) } else { (rel.x, rel.y) };
+        let (x0, x1) = closest_first_quadrant(axes, y0.abs(), y1.abs(), start);
         let (x0, x1) = (x0.copysign(y0), x1.copysign(y1));
-        let local = if swap { Vec2::new(x1, x0) } else { Vec2::new(x0, x1) };
+        let local = if axes.swap { Vec2::new(x1, x0) } else { Vec2::new(x0, x1) };
         (self.center + local, Some(Vec2::new(local.x / self.semi.x, local.y / self.semi.y)))
     }
 }
@@ -178,8 +197,43 @@ impl ConicFrom<'_> {
     }
 }
 
-/// Closest point of the ellipse `(x0/e0)² + (x1/e1)² = 1` to `(y0, y1)`, for `e0 ≥ e1 > 0` and
-/// `y0, y1 ≥ 0`, after D. Eberly, *Distance from a Point to an Ellipse, an Ellipsoid, or a
+/// The roots of a sequence of closest-point searches (a robot's, once a period), to start the
+/// next one from ([`super::NearestHint`]): the parabola through the last three roots, one step
+/// on (`3(u₂ − u₁) + u₀`), or the last root alone while there are fewer, or nothing yet.
+///
+/// Why extrapolate. A point that moves smoothly moves the root smoothly. Round the paper's
+/// path (steps of 0.012), the last root alone is off by about 10⁻⁴ of it and a line through
+/// the last two by 10⁻⁷; Newton's error after a step is about the square of its start's, so
+/// from those the search settles at its third evaluation (its stopping rule asks for a step
+/// within 8 ulps). The parabola is off by 10⁻¹¹–10⁻⁹: the second evaluation settles it
+/// (2.0 evaluations on average against 3.0 from the last root,
+/// `tests::a_start_nearby_is_quicker_round_the_paper_path`), and the division chain of one
+/// evaluation is most of the search's time. A poor start costs only evaluations:
+/// [`root_and_evaluations`] takes a start inside its bracket or ignores it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(super) struct RootTrack {
+    /// The last roots, newest first.
+    roots: [Option<f64>; 3],
+}
+
+impl RootTrack {
+    /// Where the next search starts (`None`: from its bracket's lower bound).
+    fn start(&self) -> Option<f64> {
+        match self.roots {
+            [Some(u2), Some(u1), Some(u0)] => Some(3.0 * (u2 - u1) + u0),
+            [last, ..] => last,
+        }
+    }
+
+    /// Records a search's root.
+    fn push(&mut self, u: f64) {
+        self.roots = [Some(u), self.roots[0], self.roots[1]];
+    }
+}
+
+/// Closest point of the ellipse `(x0/e0)² + (x1/e1)² = 1` to `(y0, y1)`, for the semi-axes
+/// `axes` (`e0 ≥ e1 > 0`, with `r0` and `r0 − 1`), `y0, y1 ≥ 0`, and the search started from
+/// `start`'s roots (which it extends), after D. Eberly, *Distance from a Point to an Ellipse, an Ellipsoid, or a
 /// Hyperellipsoid* (Geometric Tools, 2013).
 ///
 /// With `z = (y0/e0, y1/e1)`, `r0 = (e0/e1)²`, the closest point is
@@ -193,7 +247,8 @@ impl ConicFrom<'_> {
 ///
 /// Points on an axis are the special cases: on the major axis inside the evolute
 /// (`e0 y0 < e0² − e1²`) the closest point is off the axis.
-fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64, start: &mut Option<f64>) -> (f64, f64) {
+fn closest_first_quadrant(axes: &OrderedAxes, y0: f64, y1: f64, start: &mut RootTrack) -> (f64, f64) {
+    let OrderedAxes { e0, e1, r0, r0m1, .. } = *axes;
     let z0 = y0 / e0;
     let z1 = y1 / e1;
     // `z1` underflows to 0 only for subnormal `y1`: treat that as on the axis.
@@ -203,10 +258,8 @@ fn closest_first_quadrant(e0: f64, e1: f64, y0: f64, y1: f64, start: &mut Option
             if g == 0.0 {
                 return (y0, y1);
             }
-            let r0 = (e0 / e1) * (e0 / e1);
-            let r0m1 = ((e0 - e1) / e1) * ((e0 + e1) / e1);
-            let u = root_and_evaluations(r0 * z0, r0m1, z1, g, *start).0;
-            *start = Some(u);
+            let u = root_and_evaluations(r0 * z0, r0m1, z1, g, start.start()).0;
+            start.push(u);
             (r0 * y0 / (u + r0m1), y1 / u)
         } else {
             (0.0, e1)
@@ -246,9 +299,9 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
 ///
 /// From any start the iteration is the same safeguarded one: a start above the root makes the
 /// upper bound and a Newton step below it, and from there Newton climbs as before. Started
-/// from the root of a query nearby (the leader's last period, [`super::NearestHint`]), Newton is in
-/// its quadratic range at once: 3.0 evaluations on average along the paper's offset path in
-/// steps of its control period, against 5.7 from the bound
+/// near the root (from the leader's last periods' roots, [`RootTrack`]), Newton is in its
+/// quadratic range at once: 2.0 evaluations on average along the paper's offset path in
+/// steps of its control period (3.0 from the last root alone), against 5.7 from the bound
 /// (`tests::a_start_nearby_is_quicker_round_the_paper_path`). The root it settles on agrees
 /// with the cold search's to within its stopping rule ([`SETTLED`]), not bit for bit.
 fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>) -> (f64, usize) {
@@ -392,10 +445,11 @@ mod tests {
     #[test]
     fn a_start_nearby_is_quicker_round_the_paper_path() {
         // The paper's offset path (5 out of the 20 × 10 ellipse) in steps of 0.012 (speed 1.2
-        // at dt = 0.01), each search started from the last one's root, across the axes.
+        // at dt = 0.01), each search started from the last ones' roots, across the axes.
         let (e0, e1) = (20.0, 10.0);
         let conic = Conic::new(Vec2::ZERO, Vec2::new(e0, e1));
-        let (mut warm, mut cold, mut points, mut start, mut hint) = (0, 0, 0, None, None);
+        let (mut warm, mut cold, mut points, mut start, mut hint) =
+            (0, 0, 0, RootTrack::default(), RootTrack::default());
         let steps = 10_000;
         for k in 0..steps {
             let t = core::f64::consts::TAU * k as f64 / steps as f64 + 0.1;
@@ -404,9 +458,9 @@ mod tests {
             let p = Vec2::new(e0 * c, e1 * s) + n * (5.0 / n.norm());
             let (y0, y1) = (p.x.abs(), p.y.abs());
             let Some((n0, r0m1, z1, g)) = root_inputs(e0, e1, y0, y1) else { continue };
-            let (u_warm, evaluations) = root_and_evaluations(n0, r0m1, z1, g, start);
+            let (u_warm, evaluations) = root_and_evaluations(n0, r0m1, z1, g, start.start());
             let (u_cold, cold_evaluations) = root_and_evaluations(n0, r0m1, z1, g, None);
-            start = Some(u_warm);
+            start.push(u_warm);
             let (d_warm, d_cold) =
                 (distance_for(e0, e1, y0, y1, r0m1, u_warm), distance_for(e0, e1, y0, y1, r0m1, u_cold));
             assert!((d_warm - d_cold).abs() <= 1e-12 * 5.0, "t {t}: {d_warm} vs {d_cold}");
@@ -416,8 +470,9 @@ mod tests {
             (warm, cold, points) = (warm + evaluations, cold + cold_evaluations, points + 1);
         }
         let (warm, cold) = (warm as f64 / points as f64, cold as f64 / points as f64);
-        // Measured: 3.0 from the last root, 5.7 from the bound.
-        assert!(warm <= 3.2 && cold >= 5.5, "{warm} vs {cold} evaluations on average");
+        // Measured: 2.0 from the extrapolated roots (3.0 from the last root alone), 5.7 from
+        // the bound.
+        assert!(warm <= 2.05 && cold >= 5.5, "{warm} vs {cold} evaluations on average");
     }
 
     proptest! {
