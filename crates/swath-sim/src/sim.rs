@@ -212,6 +212,9 @@ pub(crate) struct Formation {
     rings: Vec<Option<RangeRing>>,
     /// Whether any robot has a ring (else there is nothing to measure: no rays, as in W3).
     any_ring: bool,
+    /// Whether any ring's rays see robots' bodies (else no ray reads [`Formation::bodies`], as
+    /// in W1, whose leader's wall sensors see only the wall).
+    rings_see_robots: bool,
     /// Whether every follower's link is ideal, for the whole run: noiseless relative devices
     /// sampled every period, of unlimited range and full field of view, links without latency
     /// or loss, no faults, no wheel limits, and every pose finite at the start. The followers
@@ -423,6 +426,7 @@ impl Formation {
             })
             .collect();
         let any_ring = rings.iter().any(Option::is_some);
+        let rings_see_robots = rings.iter().flatten().any(RangeRing::detects_robots);
         let (relative, link) = (&sensing.relative, &sensing.link);
         let ideal_followers = scenario.faults.is_empty()
             && drive.is_none()
@@ -445,6 +449,7 @@ impl Formation {
             links,
             rings,
             any_ring,
+            rings_see_robots,
             ideal_followers,
             bodies: Vec::with_capacity(f.followers + 1),
             ray_anchors: vec![None; f.followers + 1],
@@ -687,7 +692,7 @@ impl Formation {
     // a few instructions a period in register moves (W3 +0.6 % inlined, +0.3 % not).
     #[inline(never)]
     fn measure_rings(&mut self, wall: Option<&Wall>, neighbours: Neighbours<'_>) {
-        if let Neighbours::Own = neighbours {
+        if let (Neighbours::Own, true) = (neighbours, self.rings_see_robots) {
             self.bodies.clear();
             self.bodies
                 .extend(self.rows.iter().zip(&self.radii).map(|(r, &radius)| (r.pose.position(), radius)));
@@ -700,6 +705,8 @@ impl Formation {
                 !wall_out_of_reach(&mut self.ray_anchors[i], w, pose.position(), reach, self.ray_margin)
             });
             let world = match neighbours {
+                // Without a ring that sees robots the bodies are not listed: no ray would read them.
+                Neighbours::Own if !self.rings_see_robots => RayWorld { wall, bodies: &[], skip: None },
                 Neighbours::Own => RayWorld { wall, bodies: &self.bodies, skip: Some(i) },
                 Neighbours::Crowd { bodies, grid, near } => {
                     // Every body a ray could hit within its range (and no other): the nearest hit
