@@ -15,7 +15,7 @@ pub struct Vec2 {
     pub y: f64,
 }
 
-/// The least sum of squares that [`Vec2::norm`] takes the root of (`2⁻⁹⁶³`, about `10⁻²⁹⁰`):
+/// The least sum of squares that [`Vec2::norm`] takes the root of (`10⁻²⁹⁰`, about `2⁻⁹⁶³`):
 /// below it a square may have underflowed by more than a negligible part of the sum.
 pub const NORM_SQUARES_LEAST: f64 = 1e-290;
 

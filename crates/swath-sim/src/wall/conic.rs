@@ -106,8 +106,8 @@ impl Conic {
         self.nearest(p, &mut RootTrack::default()).0
     }
 
-    /// [`Conic::closest`] with the search started from `root`, the root of the last search
-    /// (`None` for none yet), which it updates ([`super::NearestHint`]).
+    /// [`Conic::closest`] with the search started from `root`'s roots of the last searches
+    /// (none yet at first), which it extends ([`super::NearestHint`]).
     pub(super) fn closest_from(&self, p: Vec2, root: &mut RootTrack) -> Vec2 {
         self.nearest(p, root).0
     }
@@ -120,8 +120,9 @@ impl Conic {
     /// closest point then moves by an angle of order `size/FAR` (at least 1e-6 rad for
     /// validated walls), which no scenario reaches.
     ///
-    /// `start` is where the root search starts ([`root`]), `None` for its lower bound; it is
-    /// set to the root found when there was one to find (else left as it is).
+    /// `start` holds the roots the search starts from ([`RootTrack`]; none: from its lower
+    /// bound); the root found is added to it when there was one to find (else it is left as
+    /// it is).
     fn nearest(&self, p: Vec2, start: &mut RootTrack) -> (Vec2, Option<Vec2>) {
         let mut rel = p - self.center;
         if beyond_far(rel) {
