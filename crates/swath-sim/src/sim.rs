@@ -1220,9 +1220,8 @@ fn blocks(wall: &Wall, from: Pose, to: Pose, radius: f64, clearance: WallClearan
     // length: that is at least the computed length (`Vec2::norm` is within 2.3e-16 of
     // |Δ| ≤ |Δx| + |Δy|, relative, or an ulp for tiny parts, the sum loses at most half an
     // ulp, and doubling covers both, subnormal steps included), and subtraction rounds
-    // monotonically, so where this test passes, the one
-    // with the length passes too (and a zero length returns false as well). Most steps end
-    // here, without the root.
+    // monotonically, so where this test passes, the one with the length passes too (and a
+    // zero length returns false as well). Most steps end here, without the root.
     let reach_below = clearance.distance - 2.0 * (step.x.abs() + step.y.abs());
     if reach_below >= radius && reach_below > 0.0 {
         return false;
@@ -1361,14 +1360,15 @@ fn min_pairwise_distance(sweep: &[SweepEntry]) -> f64 {
 
 /// Relative slack between a computed distance between two robots and the true distance between
 /// their float positions, and on the other roundings of [`pair_floor_after`]: far above the
-/// error of a faithful `hypot` (an ulp, 2.2e-16) or of [`Vec2::norm`] (2.3e-16) of a difference rounded once per component
-/// (half an ulp each), far below any distance the metrics report.
+/// error of [`Vec2::norm`] (2.3e-16, relative; a faithful `hypot`'s ulp for tiny parts) of a
+/// difference rounded once per component (half an ulp each), far below any distance the
+/// metrics report.
 const DISTANCE_SLACK: f64 = 1e-13;
 
 /// True when every two robots whose true distance is at least `floor` ([`Formation`]'s
-/// `pair_floor`) have a computed distance (std's faithful `hypot` of their difference in
-/// [`min_pairwise_distance`], [`Vec2::norm`] in the contacts) greater than `distance`: neither sweep
-/// can then find a pair at or below it.
+/// `pair_floor`) have a computed distance ([`Vec2::norm`] of their difference, in
+/// [`min_pairwise_distance`] and in the contacts) greater than `distance`: neither sweep can
+/// then find a pair at or below it.
 fn surely_farther(floor: f64, distance: f64) -> bool {
     floor * (1.0 - 2.0 * DISTANCE_SLACK) > distance
 }
@@ -1427,9 +1427,9 @@ impl MoveBox {
 }
 
 /// True when `|delta| > distance` for certain, judged on the squared length without a square
-/// root: a cheap filter in front of an exact `hypot`, which decides every case it lets through.
+/// root: a cheap filter in front of [`Vec2::norm`], which decides every case it lets through.
 /// The squared length is within a few ulps of `|delta|²`, far inside the factor `1 + 1e-12`,
-/// so the filter never rejects a pair that `hypot` would count, and results are unchanged.
+/// so the filter never rejects a pair that the norm would count, and results are unchanged.
 pub(crate) fn clearly_farther(delta: Vec2, distance: f64) -> bool {
     delta.dot(delta) > distance * distance * (1.0 + 1e-12)
 }
@@ -1640,9 +1640,9 @@ mod tests {
         /// The sweep's minimum is the minimum of every pair's norm bit for bit, with robots on
         /// a coarse grid (ties on the axis, equal distances, coincident robots) or spread; and the
         /// bound it leaves, carried through moves, stays below every pair's computed distance
-        /// (std's and libm's `hypot`) after them: moves apart, or together (one displacement for
-        /// all, each robot's own up to 10⁻⁶ of it or none, where the box of the moves is tiny
-        /// and rounding is all that is left of it).
+        /// (std's `hypot` and `Vec2::norm`) after them: moves apart, or together (one
+        /// displacement for all, each robot's own up to 10⁻⁶ of it or none, where the box of
+        /// the moves is tiny and rounding is all that is left of it).
         #[test]
         fn min_pairwise_distance_and_its_floor_hold_over_all_pairs(
             points in proptest::collection::vec((-20i32..20, -6i32..6), 2..30),
@@ -1670,8 +1670,8 @@ mod tests {
                 }
                 least
             };
-            let (std_hypot, libm_hypot) = (|d: Vec2| d.x.hypot(d.y), |d: Vec2| d.norm());
-            let exact = every_pair(&rows, &libm_hypot);
+            let (std_hypot, norm) = (|d: Vec2| d.x.hypot(d.y), |d: Vec2| d.norm());
+            let exact = every_pair(&rows, &norm);
             let mut sweep = Vec::new();
             let least = min_pairwise_distance(sort_along_wider_axis(&mut sweep, &rows));
             prop_assert_eq!(least.to_bits(), exact.to_bits());
@@ -1688,9 +1688,9 @@ mod tests {
                     r.pose = next;
                 }
                 floor = pair_floor_after(floor, &moves);
-                let (std_least, libm_least) = (every_pair(&rows, &std_hypot), every_pair(&rows, &libm_hypot));
+                let (std_least, norm_least) = (every_pair(&rows, &std_hypot), every_pair(&rows, &norm));
                 prop_assert!(!surely_farther(floor, std_least), "floor {} against {}", floor, std_least);
-                prop_assert!(!surely_farther(floor, libm_least), "floor {} against {}", floor, libm_least);
+                prop_assert!(!surely_farther(floor, norm_least), "floor {} against {}", floor, norm_least);
             }
         }
     }
