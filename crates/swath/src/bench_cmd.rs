@@ -26,6 +26,10 @@ pub struct BenchArgs {
     /// Tiny sizes, for a smoke test: the figures mean little.
     #[arg(long)]
     quick: bool,
+    /// Runs of each figure, for a machine whose speed swings: the median run is printed and
+    /// written, with the range of all; every run must give the same digest.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
     /// W2 only: record every 100th step of the crowd into this folder (trajectory.csv,
     /// errors.csv, frames.csv, events.csv), inside the measured time: the memory figure.
     #[arg(long, value_name = "DIR")]
@@ -48,6 +52,9 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     if args.record.is_some() && workloads != [Workload::W2] {
         bail!("--record: only W2 records (every 100th step); add --workload W2");
     }
+    if args.record.is_some() && args.repeat > 1 {
+        bail!("--record runs W2 once (its memory figure): leave out --repeat");
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     writeln!(out, "swath bench on {cores} cores ({})", cpu_model().unwrap_or_else(|| "unknown CPU".into()))?;
     let mut figures = Vec::new();
@@ -63,13 +70,33 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
             if w.is_parallel() { args.threads.iter().map(|&n| n as usize).collect() } else { vec![1] };
         threads.dedup();
         for n in threads {
-            let figure = match &args.record {
-                Some(dir) => bench::run_recording(w, size, n, dir),
-                None => bench::run(w, size, n),
+            let mut runs = Vec::new();
+            for _ in 0..args.repeat {
+                let figure = match &args.record {
+                    Some(dir) => bench::run_recording(w, size, n, dir),
+                    None => bench::run(w, size, n),
+                }
+                .with_context(|| format!("benchmark {}", w.name()))?;
+                if let Some(first) = runs.first().filter(|f: &&Figure| f.digest != figure.digest) {
+                    bail!(
+                        "benchmark {} on {n} threads: runs gave digests {:016x} and {:016x}: the results are not deterministic",
+                        w.name(),
+                        first.digest,
+                        figure.digest
+                    );
+                }
+                runs.push(figure);
             }
-            .with_context(|| format!("benchmark {}", w.name()))?;
-            print_figure(out, &figure, cores)?;
-            figures.push(figure);
+            let repeated = Repeated::of(runs);
+            print_figure(out, &repeated.median, cores)?;
+            if args.repeat > 1 {
+                writeln!(
+                    out,
+                    "    median of {} runs; range {:.3e}–{:.3e} robot-steps/s",
+                    args.repeat, repeated.slowest, repeated.fastest
+                )?;
+            }
+            figures.push(repeated);
         }
     }
     let peak = bench::peak_resident_bytes();
@@ -82,7 +109,7 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
         "quick": args.quick,
         "peak_resident_bytes": peak,
         "peak_resident": peak_text,
-        "figures": figures.iter().map(|f| figure_json(f, cores)).collect::<Result<Vec<_>, _>>()?,
+        "figures": figures.iter().map(|f| repeated_json(f, cores)).collect::<Result<Vec<_>, _>>()?,
     });
     let mut text = serde_json::to_string_pretty(&report)?;
     text.push('\n');
@@ -112,6 +139,37 @@ fn print_figure(out: &mut impl Write, f: &Figure, cores: usize) -> std::io::Resu
         f.digest,
         f.workload.description(),
     )
+}
+
+/// The runs of one figure ([`BenchArgs::repeat`]): the median run (the upper one of an even
+/// count) and the range of their robot-steps/s.
+struct Repeated {
+    median: Figure,
+    runs: usize,
+    slowest: f64,
+    fastest: f64,
+}
+
+impl Repeated {
+    /// From at least one run.
+    fn of(mut runs: Vec<Figure>) -> Repeated {
+        runs.sort_by(|a, b| a.robot_steps_per_second().total_cmp(&b.robot_steps_per_second()));
+        let rate = |f: Option<&Figure>| f.map_or(f64::NAN, Figure::robot_steps_per_second);
+        let (slowest, fastest, count) = (rate(runs.first()), rate(runs.last()), runs.len());
+        let median = runs.swap_remove(count / 2);
+        Repeated { median, runs: count, slowest, fastest }
+    }
+}
+
+/// [`figure_json`] of the median run, with the number of runs and the range.
+fn repeated_json(r: &Repeated, cores: usize) -> serde_json::Result<Value> {
+    let mut v = figure_json(&r.median, cores)?;
+    if let Value::Object(map) = &mut v {
+        map.insert("repeat".into(), r.runs.into());
+        map.insert("robot_steps_per_second_min".into(), r.slowest.into());
+        map.insert("robot_steps_per_second_max".into(), r.fastest.into());
+    }
+    Ok(v)
 }
 
 fn figure_json(f: &Figure, cores: usize) -> serde_json::Result<Value> {
@@ -152,11 +210,58 @@ mod tests {
             steps: Some(2),
             count: Some(1),
             quick: false,
+            repeat: 1,
             record: Some(PathBuf::from("unused")),
             out: PathBuf::from("unused.json"),
         };
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record: only W2 records"), "{e:#}");
+    }
+
+    /// `--repeat 3`: one figure, the median of three runs of the same digest, with the range
+    /// around it in the text and the JSON; `--record` with it is refused.
+    #[test]
+    fn repeat_gives_the_median_and_the_range() {
+        let dir = std::env::temp_dir().join(format!("swath-bench-repeat-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("bench.json");
+        let args = BenchArgs {
+            workload: "W3".into(),
+            threads: vec![1],
+            steps: Some(5),
+            count: Some(2),
+            quick: false,
+            repeat: 3,
+            record: None,
+            out: out.clone(),
+        };
+        let mut text = Vec::new();
+        run(args, &mut text).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        assert_eq!(text.matches("W3  1 thread").count(), 1, "{text}");
+        assert!(text.contains("median of 3 runs; range "), "{text}");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let f = &v["figures"][0];
+        assert_eq!(f["repeat"], 3);
+        let (lo, mid, hi) = (
+            f["robot_steps_per_second_min"].as_f64().unwrap(),
+            f["robot_steps_per_second"].as_f64().unwrap(),
+            f["robot_steps_per_second_max"].as_f64().unwrap(),
+        );
+        assert!(lo <= mid && mid <= hi, "{lo} {mid} {hi}");
+        let args = BenchArgs {
+            workload: "W2".into(),
+            threads: vec![1],
+            steps: Some(2),
+            count: Some(1),
+            quick: false,
+            repeat: 2,
+            record: Some(dir.join("rec")),
+            out: out.clone(),
+        };
+        let e = run(args, &mut Vec::new()).unwrap_err();
+        assert!(format!("{e:#}").contains("--record runs W2 once"), "{e:#}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -69,6 +69,7 @@ fn bad_flags_are_bad_input() {
         &["bench", "--workload", "W9"][..],
         &["bench", "--threads", "0"],
         &["bench", "--quick", "--steps", "5"],
+        &["bench", "--repeat", "0"],
     ] {
         let out = swath(dir.path(), args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
