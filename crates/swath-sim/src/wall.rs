@@ -1472,7 +1472,7 @@ mod tests {
         /// scratch's).
         #[test]
         fn kept_near_wall_rays_are_cast_ray_bit_for_bit(
-            raw in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, any::<bool>()), 3..30),
+            raw in chain::tests::raw_points(6.0, 3..30),
             closed in any::<bool>(),
             start in (-8.0..8.0f64, -8.0..8.0f64),
             steps in proptest::collection::vec(
@@ -1509,7 +1509,7 @@ mod tests {
         /// rays aimed at vertices: `Wall::near` gives `cast_ray`'s bits.
         #[test]
         fn near_wall_rays_are_cast_ray_bit_for_bit(
-            raw in proptest::collection::vec((-6.0..6.0f64, -6.0..6.0f64, any::<bool>()), 3..30),
+            raw in chain::tests::raw_points(6.0, 3..30),
             closed in any::<bool>(),
             origin in (-8.0..8.0f64, -8.0..8.0f64),
             on in 0usize..3,

@@ -965,6 +965,16 @@ pub(crate) mod tests {
         assert!(skipped > 200 * 403, "{skipped}");
     }
 
+    /// Random polyline vertices for the proptests: `len` points with coordinates within
+    /// `±span`, each flagged for rounding to a grid or not (`polyline` here, `snapped_polyline`
+    /// in wall.rs's tests, read the flag).
+    pub(crate) fn raw_points(
+        span: f64,
+        len: core::ops::Range<usize>,
+    ) -> impl Strategy<Value = Vec<(f64, f64, bool)>> {
+        proptest::collection::vec((-span..span, -span..span, any::<bool>()), len)
+    }
+
     /// The vertices of a random chain: points as drawn, or rounded to the unit grid where
     /// flagged (axis-aligned segments, boxes with a side of 0), repeats removed; `None` where they
     /// make no chain for the tests (too few, or the ends the same point).
@@ -985,7 +995,7 @@ pub(crate) mod tests {
         /// where each of its segments would be.
         #[test]
         fn blocks_are_skipped_only_where_their_segments_are(
-            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            raw in raw_points(20.0, 2..60),
             closed in any::<bool>(),
             centre in (-30.0..30.0f64, -30.0..30.0f64),
             on_vertex in any::<bool>(),
@@ -1009,7 +1019,7 @@ pub(crate) mod tests {
         /// (or a stale index), finds the unbounded search's point and segment, bit for bit.
         #[test]
         fn a_hinted_closest_point_is_the_closest_point(
-            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            raw in raw_points(20.0, 2..60),
             closed in any::<bool>(),
             start in (-30.0..30.0f64, -30.0..30.0f64),
             walk in proptest::collection::vec((-1.0..1.0f64, -1.0..1.0f64, 0usize..4), 1..40),
@@ -1146,7 +1156,7 @@ pub(crate) mod tests {
         /// the fresh search's segments with their bits.
         #[test]
         fn kept_segments_hold_a_fresh_search(
-            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            raw in raw_points(20.0, 2..60),
             closed in any::<bool>(),
             start in (-30.0..30.0f64, -30.0..30.0f64),
             steps in proptest::collection::vec(
@@ -1179,7 +1189,7 @@ pub(crate) mod tests {
         /// the segments the BVH's traversal finds.
         #[test]
         fn segment_grid_finds_the_bvh_segments(
-            raw in proptest::collection::vec((-20.0..20.0f64, -20.0..20.0f64, any::<bool>()), 2..60),
+            raw in raw_points(20.0, 2..60),
             closed in any::<bool>(),
             centre in (-30.0..30.0f64, -30.0..30.0f64),
             on_vertex in any::<bool>(),
