@@ -151,11 +151,11 @@ struct Repeated {
 }
 
 impl Repeated {
-    /// From at least one run.
+    /// From at least one run (`--repeat` is at least 1).
     fn of(mut runs: Vec<Figure>) -> Repeated {
         runs.sort_by(|a, b| a.robot_steps_per_second().total_cmp(&b.robot_steps_per_second()));
-        let rate = |f: Option<&Figure>| f.map_or(f64::NAN, Figure::robot_steps_per_second);
-        let (slowest, fastest, count) = (rate(runs.first()), rate(runs.last()), runs.len());
+        let count = runs.len();
+        let (slowest, fastest) = (runs[0].robot_steps_per_second(), runs[count - 1].robot_steps_per_second());
         let median = runs.swap_remove(count / 2);
         Repeated { median, runs: count, slowest, fastest }
     }
@@ -202,18 +202,24 @@ fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn record_is_refused_for_other_workloads() {
-        let args = BenchArgs {
-            workload: "W3".into(),
+    /// The flags of `swath bench --workload <workload> --steps 2 --count 1 --out <out>`.
+    fn small(workload: &str, out: PathBuf) -> BenchArgs {
+        BenchArgs {
+            workload: workload.into(),
             threads: vec![1],
             steps: Some(2),
             count: Some(1),
             quick: false,
             repeat: 1,
-            record: Some(PathBuf::from("unused")),
-            out: PathBuf::from("unused.json"),
-        };
+            record: None,
+            out,
+        }
+    }
+
+    #[test]
+    fn record_is_refused_for_other_workloads() {
+        let args =
+            BenchArgs { record: Some(PathBuf::from("unused")), ..small("W3", PathBuf::from("unused.json")) };
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record: only W2 records"), "{e:#}");
     }
@@ -225,16 +231,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("swath-bench-repeat-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let out = dir.join("bench.json");
-        let args = BenchArgs {
-            workload: "W3".into(),
-            threads: vec![1],
-            steps: Some(5),
-            count: Some(2),
-            quick: false,
-            repeat: 3,
-            record: None,
-            out: out.clone(),
-        };
+        let args = BenchArgs { steps: Some(5), count: Some(2), repeat: 3, ..small("W3", out.clone()) };
         let mut text = Vec::new();
         run(args, &mut text).unwrap();
         let text = String::from_utf8(text).unwrap();
@@ -249,16 +246,7 @@ mod tests {
             f["robot_steps_per_second_max"].as_f64().unwrap(),
         );
         assert!(lo <= mid && mid <= hi, "{lo} {mid} {hi}");
-        let args = BenchArgs {
-            workload: "W2".into(),
-            threads: vec![1],
-            steps: Some(2),
-            count: Some(1),
-            quick: false,
-            repeat: 2,
-            record: Some(dir.join("rec")),
-            out: out.clone(),
-        };
+        let args = BenchArgs { repeat: 2, record: Some(dir.join("rec")), ..small("W2", out.clone()) };
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record runs W2 once"), "{e:#}");
         std::fs::remove_dir_all(&dir).unwrap();
