@@ -293,15 +293,13 @@ impl NearWall<'_> {
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
         if let Some(conic) = &self.conic
             && origin.same_bits(conic.origin())
-            && dir.is_finite()
-            && !(max_range.is_nan() || max_range < 0.0)
+            && castable(dir, max_range)
         {
             return conic.cast_ray(dir, max_range);
         }
         if let Some(p) = &self.patch
             && origin == p.centre
-            && dir.is_finite()
-            && !(max_range.is_nan() || max_range < 0.0)
+            && castable(dir, max_range)
             && max_range <= p.max_range
             && let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range)
         {
@@ -314,6 +312,13 @@ impl NearWall<'_> {
     pub fn wall(&self) -> &Wall {
         self.wall
     }
+}
+
+/// Whether a ray along `dir` within `max_range` can be cast: a finite direction and a range
+/// that is neither NaN nor negative (else every cast answers `None`).
+#[inline(always)]
+fn castable(dir: Vec2, max_range: f64) -> bool {
+    dir.is_finite() && !(max_range.is_nan() || max_range < 0.0)
 }
 
 /// Distance, length units, beyond which a query point is so far from any valid wall
@@ -557,7 +562,7 @@ impl Wall {
     /// `cast_ray_toward(origin, Vec2::from_angle(angle), r)` (one `sincos` fewer). Returns
     /// `None` for a non-finite origin or direction, and for a NaN or negative `max_range`.
     pub fn cast_ray_toward(&self, origin: Vec2, dir: Vec2, max_range: f64) -> Option<f64> {
-        if !origin.is_finite() || !dir.is_finite() || max_range.is_nan() || max_range < 0.0 {
+        if !origin.is_finite() || !castable(dir, max_range) {
             return None;
         }
         let to_wall = self.bound_center - origin;
