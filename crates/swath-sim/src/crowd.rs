@@ -384,6 +384,8 @@ impl Crowd {
         // Lists are built only from the snapshot that began their epoch (`hold_lists`); a
         // formation that missed it (a period cut short by an error) asks the grid.
         let fresh = self.epoch_began;
+        // The formations' rows and errors are gathered into a view only when it is shown.
+        let shown = observer.wants_step(self.step);
         // One parallel phase: each formation senses and controls (reading only the snapshot of
         // every body, taken before), keeps the view of its rows, then moves. No formation reads
         // another's state, so the moves need not wait for every formation's control; the
@@ -396,29 +398,33 @@ impl Crowd {
             let neighbours = Neighbours::Crowd { bodies, grid, near };
             m.controlled = m.formation.sense_and_control(wall, neighbours, &mut m.log);
             if m.controlled.is_ok() {
-                m.view_rows.clear();
-                m.view_rows.extend_from_slice(m.formation.rows());
-                m.view_errors.clear();
-                m.view_errors.extend_from_slice(m.formation.errors());
+                if shown {
+                    m.view_rows.clear();
+                    m.view_rows.extend_from_slice(m.formation.rows());
+                    m.view_errors.clear();
+                    m.view_errors.extend_from_slice(m.formation.errors());
+                }
                 m.moved = m.formation.advance(wall, &mut m.move_log);
             }
         });
         first_error(&mut self.members, |m| &mut m.controlled)?;
         replay(&mut self.members, |m| &mut m.log, observer)?;
 
-        self.rows.clear();
-        self.errors.clear();
-        for m in &self.members {
-            self.rows.extend_from_slice(&m.view_rows);
-            self.errors.extend_from_slice(&m.view_errors);
+        if shown {
+            self.rows.clear();
+            self.errors.clear();
+            for m in &self.members {
+                self.rows.extend_from_slice(&m.view_rows);
+                self.errors.extend_from_slice(&m.view_errors);
+            }
+            observer.on_step(&StepView {
+                step: self.step,
+                t,
+                robots: &self.rows,
+                errors: &self.errors,
+                leader: None,
+            })?;
         }
-        observer.on_step(&StepView {
-            step: self.step,
-            t,
-            robots: &self.rows,
-            errors: &self.errors,
-            leader: None,
-        })?;
 
         first_error(&mut self.members, |m| &mut m.moved)?;
         replay(&mut self.members, |m| &mut m.move_log, observer)?;

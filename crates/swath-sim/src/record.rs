@@ -113,6 +113,10 @@ impl std::fmt::Display for Cell {
 }
 
 impl Observer for CsvRecorder {
+    fn wants_step(&self, step: u64) -> bool {
+        step.is_multiple_of(self.record_every)
+    }
+
     fn wants_leader_debug(&self, step: u64) -> bool {
         self.debug.is_some() && step.is_multiple_of(self.record_every)
     }

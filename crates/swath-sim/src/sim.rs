@@ -118,9 +118,16 @@ const DEBUG_PATH_POINTS: usize = 24;
 
 /// Watches a run (recorders, plotters). Methods default to doing nothing.
 pub trait Observer {
-    /// Called once per period, before the robots move.
+    /// Called once per period that [`Observer::wants_step`], before the robots move.
     fn on_step(&mut self, _view: &StepView<'_>) -> std::io::Result<()> {
         Ok(())
+    }
+    /// Whether to call [`Observer::on_step`] for period `step` (by default, every period). A
+    /// recorder of every k-th period says no to the others, and an observer that ignores the
+    /// view to all: then a [`Crowd`](crate::crowd::Crowd) need not gather its formations'
+    /// rows and errors into one view.
+    fn wants_step(&self, _step: u64) -> bool {
+        true
     }
     /// Whether to fill [`StepView::leader`] for period `step` (costs a few dozen path evaluations).
     fn wants_leader_debug(&self, _step: u64) -> bool {
@@ -144,7 +151,11 @@ pub trait Observer {
 }
 
 /// An observer that ignores everything.
-impl Observer for () {}
+impl Observer for () {
+    fn wants_step(&self, _step: u64) -> bool {
+        false
+    }
+}
 
 enum LeaderController {
     Servo { servo: Box<WallServo>, odometry: Box<(Odometry, Rng)> },
@@ -737,6 +748,9 @@ impl Formation {
     /// The second phase: shows the period to `observer` (the robots as they start it, their
     /// commands and errors; the leader's belief if asked for).
     pub(crate) fn show(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
+        if !observer.wants_step(self.step) {
+            return Ok(());
+        }
         let t = self.time();
         let virtual_vehicle = if observer.wants_leader_debug(self.step) { self.leader_debug() } else { None };
         let leader = match &self.leader {

@@ -839,6 +839,19 @@ pub struct RangeRing {
     max_range: f64,
     /// [`RangeRing::detects_robots`], fixed with the sensors: computed once.
     detects_robots: bool,
+    /// For the bearings a formation's rings search about, `π/2` and `−π/2` (body frame),
+    /// whether each sensor faces the half of the ring within `π/2` of it
+    /// ([`RangeRing::estimate_relative`]): fixed, so found once.
+    facing: [Vec<bool>; 2],
+}
+
+/// The bearings of [`RangeRing::facing`]: those a follower's ring searches about.
+const FACING_BEARINGS: [f64; 2] = [FRAC_PI_2, -FRAC_PI_2];
+
+/// Whether a sensor at `mount_angle` faces the half of the ring within `π/2` of
+/// `expected_bearing` (radians, body frame).
+fn faces(mount_angle: f64, expected_bearing: f64) -> bool {
+    wrap_angle(mount_angle - expected_bearing).abs() <= FRAC_PI_2
 }
 
 impl RangeRing {
@@ -867,6 +880,7 @@ impl RangeRing {
         let reach = sensors.iter().map(|s| s.params.max_range + s.mount.position.norm()).fold(0.0, f64::max);
         let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
         let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
+        let facing = FACING_BEARINGS.map(|b| spec.mounts.iter().map(|m| faces(m.angle, b)).collect());
         RangeRing {
             readings: vec![None; sensors.len()],
             sensors,
@@ -878,6 +892,7 @@ impl RangeRing {
             reach,
             max_range,
             detects_robots,
+            facing,
         }
     }
 
@@ -972,10 +987,14 @@ impl RangeRing {
     ) -> Option<RelativeMeasurement> {
         // The first of the shortest returns in the half (`Iterator::min_by` of `total_cmp`,
         // as a loop: a later return replaces the one found only when strictly shorter).
+        // A reading's mount angle is its sensor's (RangeFinder::measure): where the bearing is
+        // one of `FACING_BEARINGS`, whether it faces the half was found once.
+        let facing = FACING_BEARINGS.iter().position(|b| b.to_bits() == expected_bearing.to_bits());
+        let facing = facing.and_then(|i| self.facing.get(i));
         let mut found: Option<(usize, WallReturn)> = None;
         for (k, r) in self.readings.iter().enumerate() {
             if let Some(r) = *r
-                && wrap_angle(r.mount_angle - expected_bearing).abs() <= FRAC_PI_2
+                && facing.map_or_else(|| faces(r.mount_angle, expected_bearing), |f| f[k])
                 && found.is_none_or(|(_, f)| r.range.total_cmp(&f.range).is_lt())
             {
                 found = Some((k, r));

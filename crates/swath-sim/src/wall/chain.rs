@@ -86,11 +86,8 @@ impl KeptBlock {
     fn near(&self, centre: Vec2) -> NearBlock {
         let c = self.cell_centre - centre;
         let radius = self.cell_radius;
-        NearBlock {
-            len: self.len,
-            centre: c,
-            reach: radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius),
-        }
+        let reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius);
+        NearBlock { len: self.len, centre: c, reach, behind: reach + BEHIND_SLACK * (l1(c) + reach) }
     }
 }
 
@@ -137,7 +134,15 @@ pub(super) struct NearBlock {
     /// units: see [`Chain::cast_ray_among`].
     centre: Vec2,
     reach: f64,
+    /// `reach + BEHIND_SLACK·(|centre|₁ + reach)`: the block lies wholly behind the start of a
+    /// ray along `d` whose `d·centre` is below `−(behind + margin)` ([`Chain::cast_ray_among`]).
+    behind: f64,
 }
+
+/// The share of a block's distance (`|c|₁ + ρ`) by which it must lie behind a ray's start
+/// for [`Chain::cast_ray_among`] to skip it: a bound on the error of `ray_segment`'s `t` for
+/// a ray nearly parallel to a segment, relative to the segment's distance (see there).
+const BEHIND_SLACK: f64 = 0.125;
 
 /// The segments of a chain near a query's centre, in blocks, with their [`side_margin`]: what
 /// [`Chain::cast_ray_among`] reads ([`Chain::segments_near_kept`] makes it).
@@ -656,7 +661,8 @@ impl Chain {
             if let Some(i) = node.leaf_data() {
                 // Each its own block, never skipped whole.
                 out.segments.push(Segment::of(&self.polyline, i).kept(i).near(centre));
-                out.blocks.push(NearBlock { len: 1, centre: Vec2::ZERO, reach: f64::INFINITY });
+                let (reach, behind) = (f64::INFINITY, f64::INFINITY);
+                out.blocks.push(NearBlock { len: 1, centre: Vec2::ZERO, reach, behind });
             }
             TraversalAction::Continue
         });
@@ -710,6 +716,24 @@ impl Chain {
     /// `10⁻¹²ρ` less the roundings of the two crosses (a few `ε` of `|c| + ρ`, far below the
     /// `10⁻¹²(|c|₁ + ρ)` also in `ρ`): each of its segments would be skipped by the side test,
     /// one by one (tested: `blocks_are_skipped_only_where_their_segments_are`).
+    ///
+    /// A block is skipped whole, too, when it lies behind the ray's start: when
+    /// `d·c < −(b + margin)` with `b = ρ + k(|c|₁ + ρ)`, `k` = [`BEHIND_SLACK`]. Then every end
+    /// `p` of its segments has `d·p < −(k(|c| + ρ) + margin)`, so seen from the start `s`
+    /// (`snap` behind the origin, within the margin's `3·snap` and `10⁻¹¹|origin|₁`) both ends
+    /// have `X = d·(a − s)` and `Y = d·(b − s)` below `−M` with `M = k·|W|`, `W = a − s`, less
+    /// the margin's slack. Such a segment gives no hit. In `ray_segment`'s parallel branch both
+    /// computed `w·d` and `(b − s)·d` are negative: no hit. In the other, write `N`, `U`, `D` for
+    /// the computed `w × e`, `w × d`, `d × e`, and `T = N/D`, `V = U/D` for their exact
+    /// quotients (the computed `t`, `u` are these rounded, with their signs). The exact
+    /// `(W × e)(d·d) − (W × d)(e·d) = (W·d)(d × e)` holds for the exact crosses, whose
+    /// computed values are each within `3ε|W||e|`, `3ε|W||d|` and `2ε|d||e|`
+    /// (`ε = 2⁻⁵³`, `|d|² ≤ 1 + 20ε`), so `T·(d·d) = W·d + V(e·d) + δ` with
+    /// `|δ| ≤ 8.1ε|W||e|/|D|`, and `|D| > 10⁻¹⁴|e|(1 − 3ε)` in this branch: `|δ| < 0.09|W|`.
+    /// A hit needs `u` in `[−10⁻¹², 1 + 10⁻¹²]`, so `V` there to within `2ε`, and then
+    /// `W·d + V(e·d) = (1 − V)X + V(Y + d·(a + e − b))` is at most `−M + 2·10⁻¹²|e|` (the
+    /// `10⁻¹¹` of the margin covers it): `T < −M + 0.09|W| + … < 0`, so `t < 0`, no hit.
+    /// (Tested with the side test's skip: `blocks_are_skipped_only_where_their_segments_are`.)
     pub(super) fn cast_ray_among(
         &self,
         near: &NearList,
@@ -723,9 +747,11 @@ impl Chain {
         let limit = max_range + 2.0 * snap;
         let mut best: Option<(f64, u32)> = None;
         for (block, segments) in near.blocks() {
-            // The whole block beyond the margin on one side of the ray's line: each of its
-            // segments would be skipped below.
-            if dir.cross(block.centre).abs() > block.reach + side_margin {
+            // The whole block beyond the margin on one side of the ray's line (each of its
+            // segments would be skipped below), or behind the ray's start (each would miss).
+            if dir.cross(block.centre).abs() > block.reach + side_margin
+                || dir.dot(block.centre) < -(block.behind + side_margin)
+            {
                 continue;
             }
             for s in segments {
@@ -924,16 +950,23 @@ pub(crate) mod tests {
         assert!(grid.is_empty() && bvh.is_empty());
     }
 
-    /// Whether the block test of `cast_ray_among` skips only blocks whose every segment the
-    /// side test skips, for a ray from `centre` along `dir`; returns how many blocks it skipped.
-    fn blocks_skip_only_skipped_segments(chain: &Chain, centre: Vec2, dir: Vec2, range: f64) -> usize {
+    /// Whether the block tests of `cast_ray_among` skip only blocks whose every segment the
+    /// side test skips (beside the ray's line) or `ray_segment` misses (behind its start), for
+    /// a ray from `centre` along `dir`; returns how many blocks they skipped, beside and behind.
+    fn blocks_skip_only_skipped_segments(
+        chain: &Chain,
+        centre: Vec2,
+        dir: Vec2,
+        range: f64,
+    ) -> (usize, usize) {
         let mut near = NearList::default();
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
         let margin = near.side_margin;
-        let mut skipped = 0;
+        let start = centre - dir * chain.snap;
+        let (mut beside, mut behind) = (0, 0);
         for (head, block) in near.blocks() {
             if dir.cross(head.centre).abs() > head.reach + margin {
-                skipped += 1;
+                beside += 1;
                 for s in block {
                     let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
                     assert!(
@@ -941,28 +974,62 @@ pub(crate) mod tests {
                         "{centre:?} {dir:?} {sa} {sb} {margin}"
                     );
                 }
+            } else if dir.dot(head.centre) < -(head.behind + margin) {
+                behind += 1;
+                for s in block {
+                    let (seg, _) = &chain.grid.segments[s.index as usize];
+                    let hit = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, chain.snap);
+                    assert_eq!(hit, None, "{centre:?} {dir:?} {s:?}");
+                }
             }
         }
-        skipped
+        (beside, behind)
+    }
+
+    /// Rays nearly parallel to a segment behind them, where `ray_segment`'s `t` is least
+    /// accurate: the blocks behind are skipped only where their segments miss.
+    #[test]
+    fn blocks_behind_are_skipped_only_where_their_segments_miss_near_parallel() {
+        // Straight runs of short segments along y = −5 and y = −9, so that cells are small.
+        let upper = (0..=20).map(|i| Vec2::new(3.0 - 0.5 * f64::from(i), -5.0));
+        let lower = (0..=20).map(|i| Vec2::new(-7.0 + 0.5 * f64::from(i), -9.0));
+        let points: Vec<Vec2> = upper.chain(lower).collect();
+        let chain = Chain::new(&points, false);
+        let mut behind = 0;
+        for k in 0..400 {
+            // Directions within 10⁻¹⁴ … 10⁻² rad of the segments' own, both ways.
+            let tilt = 1e-14 * 10f64.powf(f64::from(k % 100) / 8.0);
+            let sign = if k / 100 % 2 == 0 { 1.0 } else { -1.0 };
+            let base = if k / 200 == 0 { 0.0 } else { PI };
+            let dir = Vec2::from_angle(base + sign * tilt);
+            for centre in [Vec2::new(8.0, -5.0), Vec2::new(-12.0, -9.0 + 1e-9), Vec2::new(10.0, -8.0)] {
+                behind += blocks_skip_only_skipped_segments(&chain, centre, dir, 30.0).1;
+            }
+        }
+        assert!(behind > 0, "{behind}");
     }
 
     /// W2's wall, rays of a ring's range from points near it, every direction in steps of
-    /// 1/64 rad: a block is skipped only where each of its segments would be, and most are.
+    /// 1/64 rad: a block is skipped only where each of its segments would be, and most are
+    /// (beside the ray; many behind it too).
     #[test]
     fn blocks_are_skipped_only_where_their_segments_are_on_w2_wall() {
         let points = w2_wall_points();
         let chain = Chain::new(&points, true);
-        let mut skipped = 0;
+        let (mut skipped, mut skipped_behind) = (0, 0);
         for k in 0..200 {
             let s = 0.031 * f64::from(k);
             let r = 200.0 + [-9.0, -1.0, 0.0, 1e-9, 5.0, 11.0][k as usize % 6];
             let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
             for j in 0..403 {
                 let dir = Vec2::from_angle(f64::from(j) / 64.0);
-                skipped += blocks_skip_only_skipped_segments(&chain, centre, dir, 12.0);
+                let (beside, behind) = blocks_skip_only_skipped_segments(&chain, centre, dir, 12.0);
+                skipped += beside;
+                skipped_behind += behind;
             }
         }
         assert!(skipped > 200 * 403, "{skipped}");
+        assert!(skipped_behind > 200 * 403 / 4, "{skipped_behind}");
     }
 
     /// Random polyline vertices for the proptests: `len` points with coordinates within
