@@ -263,6 +263,75 @@ fn nearest_disc_hit<'a>(
     best
 }
 
+/// Each sensor's true distance (its [`RangeFinder::true_distance_near`], bit for bit) for a
+/// ring of `batch`'s sensors centred on a robot at `origin` (world frame), with `heading` the
+/// turn by its heading, in a world as `prepared` holds it from `origin` (its bodies as discs,
+/// where any sensor sees them).
+///
+/// The disc-major order of [`nearest_disc_hit`]'s loop: each disc is tested against every ray
+/// at once by `wide_of` ([`DiscFromOrigin::rays_not_wide`]), and only the rays it does not rule
+/// out go on, each with its own nearest hit so far and bound. Every ray meets the discs in
+/// their order, with the same tests and the same state as in its own loop, so its hit is the
+/// same, bit for bit (a proptest compares the rings' readings with the casts).
+#[inline(always)]
+fn nearest_hits(
+    batch: &Batch,
+    prepared: &Prepared<'_>,
+    origin: Vec2,
+    heading: Rotation,
+) -> [Option<f64>; BATCH] {
+    let mut best = [None; BATCH];
+    let mut rays = Rays { xs: [0.0; BATCH], ys: [0.0; BATCH], valid: 0 };
+    for k in 0..BATCH {
+        let dir = heading.apply(Vec2::new(batch.axes_x[k], batch.axes_y[k]));
+        (rays.xs[k], rays.ys[k]) = (dir.x, dir.y);
+    }
+    // A ray without a direction hits nothing (`RayWorld::cast_near`). A heading's sine and
+    // cosine are both within [−1, 1] or both NaN, and the axes are unit vectors: every ray of
+    // the ring is finite, or none is, as ray 0 is.
+    if Vec2::new(rays.xs[0], rays.ys[0]).is_finite() {
+        rays.valid = batch.all;
+    }
+    if let Some(wall) = &prepared.wall {
+        for k in bits(rays.valid) {
+            best[k] = wall.cast_ray_toward(origin, Vec2::new(rays.xs[k], rays.ys[k]), batch.max_range[k]);
+        }
+    }
+    let Some(discs) = prepared.discs else { return best };
+    let max_radius = prepared.max_disc_radius;
+    let mut farther = [f64::INFINITY; BATCH];
+    for (f, b) in farther.iter_mut().zip(&best) {
+        *f = b.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
+    }
+    rays.valid &= batch.seeing;
+    for d in discs {
+        for k in bits(d.rays_not_wide(&rays)) {
+            let dir = Vec2::new(rays.xs[k], rays.ys[k]);
+            // `nearest_disc_hit`'s tests after `wide_of`, on this ray's state.
+            if d.w_sq <= farther[k] && !d.surely_missed_along(dir) {
+                if let Some(t) = d.cast(dir).filter(|t| *t <= batch.max_range[k]) {
+                    best[k] = Some(best[k].map_or(t, |b: f64| b.min(t)));
+                }
+                farther[k] = best[k].map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
+            }
+        }
+    }
+    best
+}
+
+/// The indices of the set bits of `mask` below [`BATCH`], in increasing order.
+#[inline(always)]
+fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
+    mask &= (1 << BATCH) - 1;
+    core::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            k
+        })
+    })
+}
+
 /// A bound on `|w|²` (`w` = ray origin − a disc's centre, length unit squared) beyond which
 /// [`DiscFromOrigin::cast`] of a disc of radius at most `max_radius` (length unit) is `None` or
 /// a distance above `best` (length unit, ≥ 0), so that it cannot change a nearest hit `best`.
@@ -596,6 +665,48 @@ impl DiscFromOrigin {
         self.w.dot(dir) > self.wide_above
     }
 
+    /// Bit `k` set for each ray `k` of `rays` that [`DiscFromOrigin::wide_of`] does not rule
+    /// out: the same test, lane by lane, on the ray directions' coordinates (`xs[k]`, `ys[k]`),
+    /// which the compiler can take several at a time.
+    #[inline(always)]
+    fn rays_not_wide(&self, rays: &Rays) -> u32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use core::arch::x86_64::{
+                _mm_add_pd, _mm_cmpgt_pd, _mm_movemask_pd, _mm_mul_pd, _mm_set_pd, _mm_set1_pd,
+            };
+            // Two rays a register (SSE2): the products and sum of `dot`, in its order and
+            // rounding; `cmpgt` is the ordered `>` (false for a NaN).
+            let mut mask = 0;
+            // SAFETY: SSE2 is part of x86-64 itself, and these intrinsics touch no memory.
+            unsafe {
+                let (wx, wy) = (_mm_set1_pd(self.w.x), _mm_set1_pd(self.w.y));
+                let wide = _mm_set1_pd(self.wide_above);
+                for k in (0..BATCH).step_by(2) {
+                    let xs = _mm_set_pd(rays.xs[k + 1], rays.xs[k]);
+                    let ys = _mm_set_pd(rays.ys[k + 1], rays.ys[k]);
+                    let dot = _mm_add_pd(_mm_mul_pd(wx, xs), _mm_mul_pd(wy, ys));
+                    mask |= (_mm_movemask_pd(_mm_cmpgt_pd(dot, wide)) as u32) << k;
+                }
+            }
+            !mask & rays.valid
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.rays_not_wide_one_by_one(rays)
+        }
+    }
+
+    /// [`DiscFromOrigin::rays_not_wide`] one ray at a time: `wide_of` itself.
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    fn rays_not_wide_one_by_one(&self, rays: &Rays) -> u32 {
+        let mut mask = 0;
+        for k in 0..BATCH {
+            mask |= u32::from(!self.wide_of(Vec2::new(rays.xs[k], rays.ys[k]))) << k;
+        }
+        mask & rays.valid
+    }
+
     /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
     /// misses: from clearly outside, heading away or passing beside (then [`DiscFromOrigin::cast`]
     /// is `None`). Most rays of a ring miss most discs this way.
@@ -634,6 +745,51 @@ impl DiscFromOrigin {
         }
         Some(c / (-b + libm::sqrt(disc)))
     }
+}
+
+/// Most sensors of a ring measured as one batch ([`RangeRing::measure`]).
+const BATCH: usize = 8;
+
+/// A ring's sensors as one batch ([`RangeRing::measure`]): centred, at most [`BATCH`] of them,
+/// each of a single ray. Entries past the sensors are zero.
+#[derive(Debug, Clone)]
+struct Batch {
+    /// Each sensor's [`RangeFinder::axis`], coordinates apart.
+    axes_x: [f64; BATCH],
+    axes_y: [f64; BATCH],
+    /// Each sensor's range, length unit.
+    max_range: [f64; BATCH],
+    /// Bit `k` set for each sensor `k`, and for each that sees robots' bodies.
+    all: u32,
+    seeing: u32,
+}
+
+impl Batch {
+    /// `sensors` as a batch, if they make one.
+    fn of(sensors: &[RangeFinder], centred: bool) -> Option<Batch> {
+        if !centred || sensors.len() > BATCH || sensors.iter().any(|s| s.params.rays > 1) {
+            return None;
+        }
+        let mut batch =
+            Batch { axes_x: [0.0; BATCH], axes_y: [0.0; BATCH], max_range: [0.0; BATCH], all: 0, seeing: 0 };
+        for (k, s) in sensors.iter().enumerate() {
+            (batch.axes_x[k], batch.axes_y[k], batch.max_range[k]) = (s.axis.x, s.axis.y, s.params.max_range);
+            batch.all |= 1 << k;
+            if s.params.detect_robots {
+                batch.seeing |= 1 << k;
+            }
+        }
+        Some(batch)
+    }
+}
+
+/// The directions of a batch of single rays from one origin, coordinates apart, and which are
+/// in use: what [`DiscFromOrigin::rays_not_wide`] tests a disc against.
+struct Rays {
+    xs: [f64; BATCH],
+    ys: [f64; BATCH],
+    /// Bit `k` set for each ray `k` in use.
+    valid: u32,
 }
 
 /// One range sensor: a mount and the parameters.
@@ -839,6 +995,9 @@ pub struct RangeRing {
     max_range: f64,
     /// [`RangeRing::detects_robots`], fixed with the sensors: computed once.
     detects_robots: bool,
+    /// The sensors as one batch, where they make one ([`RangeRing::measure`]). Fixed, so
+    /// found once.
+    batch: Option<Batch>,
     /// For the bearings a formation's rings search about, `π/2` and `−π/2` (body frame),
     /// whether each sensor faces the half of the ring within `π/2` of it
     /// ([`RangeRing::estimate_relative`]): fixed, so found once.
@@ -881,6 +1040,7 @@ impl RangeRing {
         let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
         let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
         let facing = FACING_BEARINGS.map(|b| spec.mounts.iter().map(|m| faces(m.angle, b)).collect());
+        let batch = Batch::of(&sensors, centred);
         RangeRing {
             readings: vec![None; sensors.len()],
             sensors,
@@ -892,6 +1052,7 @@ impl RangeRing {
             reach,
             max_range,
             detects_robots,
+            batch,
             facing,
         }
     }
@@ -952,8 +1113,17 @@ impl RangeRing {
         } else {
             Prepared::whole(world)
         };
-        for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
-            *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
+        if let Some(batch) = &self.batch {
+            let hits = nearest_hits(batch, &prepared, pose.position(), heading);
+            for (((sensor, rng), reading), hit) in
+                self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings).zip(hits)
+            {
+                *reading = hit.and_then(|t| sensor.return_of(t, rng));
+            }
+        } else {
+            for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
+                *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
+            }
         }
         &self.readings
     }
@@ -1318,6 +1488,29 @@ mod tests {
                 prop_assert_eq!(disc.cast(dir), None);
                 prop_assert_eq!(ray_disc(origin, dir, centre, radius), None);
             }
+        }
+
+        /// `rays_not_wide` is `wide_of` ray by ray, lanes of a NaN or a zero direction and
+        /// discs seen from inside (no bound) among them, and only for the rays in use.
+        #[test]
+        fn rays_not_wide_is_wide_of_ray_by_ray(
+            centre in (-20.0..20.0f64, -20.0..20.0f64),
+            radius in 0.01..3.0f64,
+            angles in proptest::collection::vec(prop_oneof![8 => -PI..PI, 1 => Just(f64::NAN)], BATCH),
+            valid in 0u32..(1 << BATCH),
+            phi in -PI..PI,
+        ) {
+            let disc = DiscFromOrigin::new(Vec2::ZERO, Vec2::new(centre.0, centre.1), radius);
+            let mut rays = Rays { xs: [0.0; BATCH], ys: [0.0; BATCH], valid };
+            for (k, &a) in angles.iter().enumerate().skip(1) {
+                let dir = Rotation::new(phi).apply(Vec2::from_angle(a));
+                (rays.xs[k], rays.ys[k]) = (dir.x, dir.y);
+            }
+            let by_wide_of = (0..BATCH)
+                .filter(|&k| valid & (1 << k) != 0 && !disc.wide_of(Vec2::new(rays.xs[k], rays.ys[k])))
+                .fold(0, |m, k| m | (1 << k));
+            prop_assert_eq!(disc.rays_not_wide(&rays), by_wide_of);
+            prop_assert_eq!(disc.rays_not_wide_one_by_one(&rays), by_wide_of);
         }
     }
 
