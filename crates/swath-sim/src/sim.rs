@@ -723,22 +723,21 @@ impl Formation {
                     // Every body a ray could hit within its range (and no other): the nearest hit
                     // is the same as among all of them. The robot's list, when there is one,
                     // holds every body the grid's query visits: the same bodies.
-                    self.bodies.clear();
-                    if ring.detects_robots() {
-                        let me = self.offset + i;
-                        let keep = |j| {
-                            if j != me {
-                                self.bodies.push(bodies[j]);
+                    let me = self.offset + i;
+                    ring.measure_listed(wall, pose, |listed| {
+                        let keep = |j: usize| {
+                            if let Some(&(c, r)) = bodies.get(j).filter(|_| j != me) {
+                                listed.push(c, r);
                             }
                         };
                         match near.and_then(|n| n.of(i)) {
-                            Some(listed) => {
-                                grid.for_each_listed_near(bodies, listed, pose.position(), reach, keep)
+                            Some(list) => {
+                                grid.for_each_listed_near(bodies, list, pose.position(), reach, keep)
                             }
                             None => grid.for_each_near(bodies, pose.position(), reach, keep),
                         }
-                    }
-                    RayWorld { wall, bodies: &self.bodies, skip: None }
+                    });
+                    continue;
                 }
             };
             ring.measure(&world, pose);

@@ -989,6 +989,9 @@ pub struct RangeRing {
     near: NearScratch,
     /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
     discs: Vec<DiscFromOrigin>,
+    /// Storage for the bodies listed to a ring that is not centred
+    /// ([`RangeRing::measure_listed`]).
+    bodies: Vec<(Vec2, f64)>,
     /// [`RangeRing::reach`], fixed with the sensors: computed once.
     reach: f64,
     /// The longest range of the sensors, length unit (0 without): fixed, computed once.
@@ -1049,6 +1052,7 @@ impl RangeRing {
             centred,
             near: NearScratch::default(),
             discs: Vec::new(),
+            bodies: Vec::new(),
             reach,
             max_range,
             detects_robots,
@@ -1084,48 +1088,91 @@ impl RangeRing {
     /// is the measurement's one `sincos` besides those of the rays of cones.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
         let heading = Rotation::new(pose.phi);
-        let prepared = if self.centred {
-            let centre = pose.position();
-            let range = self.max_range;
-            let (mut discs, mut max_disc_radius) = (None, 0.0_f64);
+        if !self.centred {
+            let prepared = Prepared::whole(world);
+            for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
+                *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
+            }
+            return &self.readings;
+        }
+        let mut discs = None;
+        if self.detects_robots {
+            // The bodies but the skipped one, as two runs, in order.
+            let (before, after) = match world.skip {
+                Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
+                _ => (world.bodies, &[][..]),
+            };
+            self.discs.clear();
+            self.discs.reserve(before.len() + after.len());
+            let mut listed = Listed::discs(pose.position(), &mut self.discs);
+            for &(c, r) in before.iter().chain(after) {
+                listed.push(c, r);
+            }
+            discs = Some(listed.max_radius);
+        }
+        self.read_centred(world.wall, pose, heading, discs)
+    }
+
+    /// [`RangeRing::measure`] in the world of `wall` and of the bodies `list` gives: it is called
+    /// once (where the ring sees robots) to [`Listed::push`] each body, in order, and the
+    /// readings are those of `measure` in a [`RayWorld`] of those bodies without a skipped one,
+    /// bit for bit. A centred ring makes its discs as they come, without a list of bodies.
+    pub fn measure_listed(
+        &mut self,
+        wall: Option<&Wall>,
+        pose: Pose,
+        list: impl FnOnce(&mut Listed<'_>),
+    ) -> &[Option<WallReturn>] {
+        if !self.centred {
+            let mut bodies = core::mem::take(&mut self.bodies);
+            bodies.clear();
             if self.detects_robots {
-                // The bodies but the skipped one, as two runs, in order; their largest radius
-                // taken in the same pass (the same `max`es in the same order).
-                let (before, after) = match world.skip {
-                    Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
-                    _ => (world.bodies, &[][..]),
-                };
-                self.discs.clear();
-                self.discs.reserve(before.len() + after.len());
-                for run in [before, after] {
-                    for &(c, r) in run {
-                        self.discs.push(DiscFromOrigin::new(centre, c, r));
-                        max_disc_radius = max_disc_radius.max(r);
-                    }
-                }
-                discs = Some(&self.discs[..]);
+                list(&mut Listed { into: Into::Bodies(&mut bodies), max_radius: 0.0 });
             }
-            Prepared {
-                wall: world.wall.map(|w| w.near(centre, range, &mut self.near)),
-                discs,
-                max_disc_radius,
-            }
-        } else {
-            Prepared::whole(world)
+            self.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose);
+            self.bodies = bodies;
+            return &self.readings;
+        }
+        let mut discs = None;
+        if self.detects_robots {
+            self.discs.clear();
+            let mut listed = Listed::discs(pose.position(), &mut self.discs);
+            list(&mut listed);
+            discs = Some(listed.max_radius);
+        }
+        self.read_centred(wall, pose, Rotation::new(pose.phi), discs)
+    }
+
+    /// The readings of a centred ring at `pose` (`heading` its turn) among `wall` and, where
+    /// `discs` gives their largest radius, the ring's discs (made from the centre).
+    fn read_centred(
+        &mut self,
+        wall: Option<&Wall>,
+        pose: Pose,
+        heading: Rotation,
+        discs: Option<f64>,
+    ) -> &[Option<WallReturn>] {
+        let RangeRing { sensors, rngs, readings, near, discs: made, batch, max_range, .. } = self;
+        let prepared = Prepared {
+            wall: wall.map(|w| w.near(pose.position(), *max_range, near)),
+            discs: discs.map(|_| &made[..]),
+            max_disc_radius: discs.unwrap_or(0.0),
         };
-        if let Some(batch) = &self.batch {
+        if let Some(batch) = batch {
             let hits = nearest_hits(batch, &prepared, pose.position(), heading);
             for (((sensor, rng), reading), hit) in
-                self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings).zip(hits)
+                sensors.iter().zip(rngs.iter_mut()).zip(readings.iter_mut()).zip(hits)
             {
                 *reading = hit.and_then(|t| sensor.return_of(t, rng));
             }
         } else {
-            for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
-                *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
+            // `prepared` holds all the world the rays see (their origin is the centre).
+            let world = RayWorld { wall, bodies: &[], skip: None };
+            for ((sensor, rng), reading) in sensors.iter().zip(rngs.iter_mut()).zip(readings.iter_mut()) {
+                *reading = sensor.measure_near(&world, &prepared, pose, heading, rng);
             }
         }
-        &self.readings
+        readings
     }
 
     /// The latest readings (all `None` before the first [`RangeRing::measure`]).
@@ -1192,6 +1239,36 @@ impl RangeRing {
             range: shortest.range + target_radius,
             bearing: wrap_angle(Vec2::new(sx, sy).angle()),
         })
+    }
+}
+
+/// Where [`RangeRing::measure_listed`] takes the bodies its list gives: each body's disc seen
+/// from a centred ring's centre, or the body itself.
+pub struct Listed<'a> {
+    into: Into<'a>,
+    /// The largest radius pushed so far (0 before any), length unit.
+    max_radius: f64,
+}
+
+enum Into<'a> {
+    Discs { origin: Vec2, discs: &'a mut Vec<DiscFromOrigin> },
+    Bodies(&'a mut Vec<(Vec2, f64)>),
+}
+
+impl<'a> Listed<'a> {
+    /// Discs seen from `origin`, into `discs`.
+    fn discs(origin: Vec2, discs: &'a mut Vec<DiscFromOrigin>) -> Listed<'a> {
+        Listed { into: Into::Discs { origin, discs }, max_radius: 0.0 }
+    }
+
+    /// The body of `radius` about `centre` (world frame, length unit), the next in the list.
+    #[inline(always)]
+    pub fn push(&mut self, centre: Vec2, radius: f64) {
+        match &mut self.into {
+            Into::Discs { origin, discs } => discs.push(DiscFromOrigin::new(*origin, centre, radius)),
+            Into::Bodies(bodies) => bodies.push((centre, radius)),
+        }
+        self.max_radius = self.max_radius.max(radius);
     }
 }
 
@@ -1451,6 +1528,47 @@ mod tests {
             let world = RayWorld { wall: None, bodies: &bodies, skip: Some(own) };
             let params = RangeParams { detect_robots, ..RangeParams::ideal(range) };
             ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
+        }
+
+        /// A ring given its bodies one by one (`measure_listed`) reads what it reads among them
+        /// as a world (`measure`), bit for bit: centred or on the rim, one ray or cones, with a
+        /// wall or without, seeing robots or not.
+        #[test]
+        fn listed_bodies_read_as_a_world(
+            raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..12),
+            centre in (-2.0..2.0f64, -2.0..2.0f64),
+            phi in -PI..PI,
+            mounts in proptest::collection::vec(-PI..PI, 1..11),
+            rim in prop_oneof![Just(0.0), 0.1..0.5f64],
+            (rays, aperture) in prop_oneof![3 => Just((1u32, 0.0)), 1 => (2u32..5, 0.01..1.0f64)],
+            range in 0.5..12.0f64,
+            with_wall in any::<bool>(),
+            detect_robots in prop_oneof![4 => Just(true), 1 => Just(false)],
+        ) {
+            let bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
+            let wall = Wall::new(&WallShape::Polyline {
+                points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
+                closed: true,
+            })
+            .unwrap();
+            let wall = with_wall.then_some(&wall);
+            let spec = RangeSpec {
+                mounts: mounts.iter().map(|&a| if rim > 0.0 { Mount::on_rim(a, rim) } else { Mount::at_centre(a) }).collect(),
+                params: RangeParams { detect_robots, rays, aperture, ..RangeParams::ideal(range) },
+            };
+            let pose = Pose::new(centre.0, centre.1, phi);
+            let mut ring = RangeRing::new(&spec, 3, 2);
+            let mut listed = ring.clone();
+            let expected = ring.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose).to_vec();
+            let got = listed.measure_listed(wall, pose, |list| {
+                for &(c, r) in &bodies {
+                    list.push(c, r);
+                }
+            });
+            let bits = |r: &[Option<WallReturn>]| -> Vec<Option<(u64, u64)>> {
+                r.iter().map(|w| w.map(|w| (w.mount_angle.to_bits(), w.range.to_bits()))).collect()
+            };
+            prop_assert_eq!(bits(got), bits(&expected));
         }
     }
 
