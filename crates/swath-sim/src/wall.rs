@@ -301,9 +301,14 @@ impl NearWall<'_> {
             && origin == p.centre
             && castable(dir, max_range)
             && max_range <= p.max_range
-            && let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range)
         {
-            return answer;
+            // The patch's segments all off the ray: no hit ([`NearList::surely_missed`]).
+            if p.near.surely_missed(dir) {
+                return None;
+            }
+            if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range) {
+                return answer;
+            }
         }
         self.wall.cast_ray_toward(origin, dir, max_range)
     }

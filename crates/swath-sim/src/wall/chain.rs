@@ -109,6 +109,10 @@ pub(super) struct KeptNear {
     segments: Vec<KeptSegment>,
     /// … in blocks, which cover it.
     blocks: Vec<KeptBlock>,
+    /// The corners, in order round it, of a box holding their ends with room to spare,
+    /// oriented along the first segment (world frame; infinite without segments): see
+    /// [`ends_box`].
+    ends: [Vec2; 4],
 }
 
 /// A segment of a chain near some point: what the side test of [`Chain::cast_ray_among`] reads
@@ -152,6 +156,12 @@ pub(super) struct NearList {
     /// They cover `segments`, in order.
     blocks: Vec<NearBlock>,
     side_margin: f64,
+    /// The corners of a box holding every end (`pa`, `pb`) of `segments`, their rounding
+    /// allowance `10⁻¹²·Σ|corner|₁`, and `BEHIND_SLACK·R₁` plus that allowance, `R₁` the
+    /// largest `|corner|₁` ([`NearList::surely_missed`]).
+    ends: [Vec2; 4],
+    ends_slack: f64,
+    ends_behind: f64,
 }
 
 impl NearList {
@@ -161,6 +171,43 @@ impl NearList {
         self.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
         self.blocks.clear();
         self.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        // Each difference is within an ulp of its value, for the ends and the corners alike:
+        // far inside the room `ends_box` leaves.
+        self.set_ends(kept.ends.map(|c| c - centre));
+    }
+
+    /// The box of the ends, from its corners.
+    fn set_ends(&mut self, corners: [Vec2; 4]) {
+        self.ends = corners;
+        self.ends_slack = 1e-12 * corners.iter().map(|&c| l1(c)).sum::<f64>();
+        let r1 = corners.iter().map(|&c| l1(c)).fold(0.0, f64::max);
+        self.ends_behind = BEHIND_SLACK * r1 + self.ends_slack;
+    }
+
+    /// Whether the ray from the list's centre along `dir` (a sensor's direction) surely hits
+    /// none of its segments: the box of their ends lies wholly beyond the margin on one side of
+    /// its line, or behind its start as a block does ([`Chain::cast_ray_among`]).
+    ///
+    /// Why. Every end `p` lies in the box (the quadrilateral of its corners), and `d × p` and
+    /// `d·p` are linear in `p`, so they lie between their values at the corners; their computed
+    /// values differ from the exact ones by a few `ε(|p|₁ + |corner|₁)`, far within the
+    /// allowance. So when every corner's cross exceeds the margin plus the allowance (or every
+    /// one is below its negative), every end's computed cross is beyond the margin on that
+    /// side, and the side test skips every segment. When every corner's `d·c` is below
+    /// `−(BEHIND_SLACK·R₁ + allowance + margin)`, every end has
+    /// `d·p < −(BEHIND_SLACK·|p| + margin)` (`|p| ≤ |p|₁ ≤ R₁`, `|·|₁` being convex), which is
+    /// what skipping a block behind the start rests on: each segment misses. Either way
+    /// `cast_ray_among` would find no hit.
+    #[inline(always)]
+    pub(super) fn surely_missed(&self, dir: Vec2) -> bool {
+        let corners = self.ends;
+        let beside = self.side_margin + self.ends_slack;
+        let crosses = corners.map(|c| dir.cross(c));
+        if crosses.iter().all(|&s| s > beside) || crosses.iter().all(|&s| s < -beside) {
+            return true;
+        }
+        let behind = self.ends_behind + self.side_margin;
+        corners.iter().all(|&c| dir.dot(c) < -behind)
     }
 
     /// Each block with its run of the segments, in order (the blocks cover the segments; a
@@ -189,6 +236,37 @@ impl NearList {
 /// `size` makes a larger margin, which only skips less.
 fn side_margin(size: f64, centre: Vec2, snap: f64) -> f64 {
     1e-11 * (size + l1(centre) + snap + 1.0) + 3.0 * snap
+}
+
+/// The corners, in order round it, of a box that holds the ends of `segments` (world frame)
+/// with room to spare: its sides run along and across the first segment (a wall is nearly
+/// straight over a ring's reach, so the box is thin across it), each `10⁻⁹(1 + max |p|₁)`
+/// beyond the farthest end (`p` an end). Infinite without segments (or a non-finite end).
+///
+/// Why it holds them. With `u` the first segment's direction made about unit and `v = u⊥`,
+/// each end `p` has `p = (u(u·p) + v(v·p))/|u|²` exactly, and the computed `u·p`, `v·p`, `|u|²`
+/// and corners `u s + v t` are within a few `ε` of `|p|₁` (or the corners') of their values:
+/// `10⁻⁹` of room is far more, so every end lies inside the quadrilateral of the computed
+/// corners, by more than any rounding of a later difference with a centre.
+fn ends_box(segments: &[KeptSegment]) -> [Vec2; 4] {
+    let infinite = [Vec2::new(f64::INFINITY, f64::INFINITY); 4];
+    let Some(first) = segments.first() else { return infinite };
+    let e = first.b - first.a;
+    let u = e * (1.0 / e.norm());
+    let v = Vec2::new(-u.y, u.x);
+    let inf = f64::INFINITY;
+    let (mut s0, mut s1, mut t0, mut t1, mut far) = (inf, -inf, inf, -inf, 0.0f64);
+    for p in segments.iter().flat_map(|s| [s.a, s.b]) {
+        let (s, t) = (u.dot(p), v.dot(p));
+        (s0, s1, t0, t1) = (s0.min(s), s1.max(s), t0.min(t), t1.max(t));
+        far = far.max(l1(p));
+    }
+    let room = 1e-9 * (1.0 + far);
+    let (s0, s1, t0, t1) = (s0 - room, s1 + room, t0 - room, t1 + room);
+    let q = 1.0 / u.dot(u);
+    let corner = |s: f64, t: f64| (u * s + v * t) * q;
+    let corners = [corner(s0, t0), corner(s1, t0), corner(s1, t1), corner(s0, t1)];
+    if corners.iter().all(|c| c.is_finite()) { corners } else { infinite }
 }
 
 /// `|v.x| + |v.y|`.
@@ -644,6 +722,7 @@ impl Chain {
             }
             grid.close_block(out, blocks, head, column, row);
         }
+        kept.ends = ends_box(out);
     }
 
     /// `Chain::segments_near` by a traversal of the BVH (what the grid replaces), in the
@@ -667,6 +746,8 @@ impl Chain {
             TraversalAction::Continue
         });
         out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
+        // No box: no ray is ruled out whole.
+        out.set_ends([Vec2::new(f64::INFINITY, f64::INFINITY); 4]);
     }
 
     /// Half-side, length units, of a square around a ray origin that meets every BVH leaf box
@@ -951,18 +1032,28 @@ pub(crate) mod tests {
     }
 
     /// Whether the block tests of `cast_ray_among` skip only blocks whose every segment the
-    /// side test skips (beside the ray's line) or `ray_segment` misses (behind its start), for
-    /// a ray from `centre` along `dir`; returns how many blocks they skipped, beside and behind.
+    /// side test skips (beside the ray's line) or `ray_segment` misses (behind its start), and
+    /// the list's own test (`NearList::surely_missed`) only rays every segment misses, for a ray
+    /// from `centre` along `dir`; returns how many blocks they skipped, beside and behind, and
+    /// whether the list's test ruled the ray out.
     fn blocks_skip_only_skipped_segments(
         chain: &Chain,
         centre: Vec2,
         dir: Vec2,
         range: f64,
-    ) -> (usize, usize) {
+    ) -> (usize, usize, bool) {
         let mut near = NearList::default();
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
         let margin = near.side_margin;
         let start = centre - dir * chain.snap;
+        let missed = near.surely_missed(dir);
+        if missed {
+            for s in &near.segments {
+                let (seg, _) = &chain.grid.segments[s.index as usize];
+                let hit = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, chain.snap);
+                assert_eq!(hit, None, "{centre:?} {dir:?} {s:?}");
+            }
+        }
         let (mut beside, mut behind) = (0, 0);
         for (head, block) in near.blocks() {
             if dir.cross(head.centre).abs() > head.reach + margin {
@@ -983,7 +1074,7 @@ pub(crate) mod tests {
                 }
             }
         }
-        (beside, behind)
+        (beside, behind, missed)
     }
 
     /// Rays nearly parallel to a segment behind them, where `ray_segment`'s `t` is least
@@ -995,7 +1086,7 @@ pub(crate) mod tests {
         let lower = (0..=20).map(|i| Vec2::new(-7.0 + 0.5 * f64::from(i), -9.0));
         let points: Vec<Vec2> = upper.chain(lower).collect();
         let chain = Chain::new(&points, false);
-        let mut behind = 0;
+        let (mut behind, mut rays_missed) = (0, 0);
         for k in 0..400 {
             // Directions within 10⁻¹⁴ … 10⁻² rad of the segments' own, both ways.
             let tilt = 1e-14 * 10f64.powf(f64::from(k % 100) / 8.0);
@@ -1003,10 +1094,12 @@ pub(crate) mod tests {
             let base = if k / 200 == 0 { 0.0 } else { PI };
             let dir = Vec2::from_angle(base + sign * tilt);
             for centre in [Vec2::new(8.0, -5.0), Vec2::new(-12.0, -9.0 + 1e-9), Vec2::new(10.0, -8.0)] {
-                behind += blocks_skip_only_skipped_segments(&chain, centre, dir, 30.0).1;
+                let (_, skipped, missed) = blocks_skip_only_skipped_segments(&chain, centre, dir, 30.0);
+                behind += skipped;
+                rays_missed += usize::from(missed);
             }
         }
-        assert!(behind > 0, "{behind}");
+        assert!(behind > 0 && rays_missed > 0, "{behind} {rays_missed}");
     }
 
     /// W2's wall, rays of a ring's range from points near it, every direction in steps of
@@ -1016,20 +1109,22 @@ pub(crate) mod tests {
     fn blocks_are_skipped_only_where_their_segments_are_on_w2_wall() {
         let points = w2_wall_points();
         let chain = Chain::new(&points, true);
-        let (mut skipped, mut skipped_behind) = (0, 0);
+        let (mut skipped, mut skipped_behind, mut rays_missed) = (0, 0, 0);
         for k in 0..200 {
             let s = 0.031 * f64::from(k);
             let r = 200.0 + [-9.0, -1.0, 0.0, 1e-9, 5.0, 11.0][k as usize % 6];
             let centre = Vec2::new(r * libm::cos(s), r * libm::sin(s));
             for j in 0..403 {
                 let dir = Vec2::from_angle(f64::from(j) / 64.0);
-                let (beside, behind) = blocks_skip_only_skipped_segments(&chain, centre, dir, 12.0);
+                let (beside, behind, missed) = blocks_skip_only_skipped_segments(&chain, centre, dir, 12.0);
                 skipped += beside;
                 skipped_behind += behind;
+                rays_missed += usize::from(missed);
             }
         }
         assert!(skipped > 200 * 403, "{skipped}");
         assert!(skipped_behind > 200 * 403 / 4, "{skipped_behind}");
+        assert!(rays_missed > 200 * 403 / 4, "{rays_missed}");
     }
 
     /// Random polyline vertices for the proptests: `len` points with coordinates within
