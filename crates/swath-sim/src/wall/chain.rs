@@ -77,16 +77,17 @@ struct KeptBlock {
 }
 
 impl KeptBlock {
-    /// As a [`NearBlock`] of a query round `centre`.
+    /// As a [`NearBlock`] of a query round `centre`, whose segments are seen from `offset`
+    /// short of it ([`NearList::offset`]).
     ///
-    /// The block's segments' ends lie within the cell's radius of its centre, and `pa`, `pb`
-    /// and the block's centre are each within an ulp of their exact differences with `centre`
-    /// (a difference rounds to within ε of its value): covered by the 10⁻¹² of them in the
-    /// reach.
-    fn near(&self, centre: Vec2) -> NearBlock {
+    /// The block's segments' ends lie within the cell's radius of its centre, and the side
+    /// test's `d × pa − d × offset` (and `pb`'s) and the block's centre are each within a few
+    /// ulps of their exact values (of `|c|₁ + radius + |offset|₁`): covered by the 10⁻¹² of
+    /// them in the reach.
+    fn near(&self, centre: Vec2, offset: Vec2) -> NearBlock {
         let c = self.cell_centre - centre;
         let radius = self.cell_radius;
-        let reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius);
+        let reach = radius * (1.0 + 1e-12) + 1e-12 * (c.x.abs() + c.y.abs() + radius + l1(offset));
         NearBlock { len: self.len, centre: c, reach, behind: reach + BEHIND_SLACK * (l1(c) + reach) }
     }
 }
@@ -98,6 +99,9 @@ impl KeptBlock {
 pub(super) struct KeptNear {
     /// The [`Chain::id`] of the chain they were found on (`None`: nothing kept).
     chain: Option<u64>,
+    /// Distinct for every search that filled it ([`Chain::segments_meeting`]): what a
+    /// [`NearList`]'s segments were taken from.
+    search: u64,
     /// The square's lower and upper corners, exactly as the search tested boxes against them.
     lo: Vec2,
     hi: Vec2,
@@ -120,7 +124,8 @@ pub(super) struct KeptNear {
 /// segments that pass it).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct NearSegment {
-    /// `a` and `b` less the query's centre, for the side test of [`Chain::cast_ray_among`].
+    /// `a` and `b` less the centre of the search that found them ([`NearList::offset`]), for
+    /// the side test of [`Chain::cast_ray_among`].
     pa: Vec2,
     pb: Vec2,
     /// The segment's index in the polyline (and in [`SegmentGrid::segments`]).
@@ -152,12 +157,18 @@ const BEHIND_SLACK: f64 = 0.125;
 /// [`Chain::cast_ray_among`] reads ([`Chain::segments_near_kept`] makes it).
 #[derive(Debug, Clone, Default)]
 pub(super) struct NearList {
+    /// Seen from the centre of the search that found them, whose [`KeptNear::search`] is
+    /// `search` (`None`: none yet) …
     segments: Vec<NearSegment>,
-    /// They cover `segments`, in order.
+    search: Option<u64>,
+    /// … which is `offset` short of the query's centre (the query's centre less it, computed):
+    /// a ray's side test subtracts `d × offset` ([`Chain::cast_ray_among`]).
+    offset: Vec2,
+    /// They cover `segments`, in order; seen from the query's centre.
     blocks: Vec<NearBlock>,
     side_margin: f64,
-    /// The corners of a box holding every end (`pa`, `pb`) of `segments`, their rounding
-    /// allowance `10⁻¹²·Σ|corner|₁`, and `BEHIND_SLACK·R₁` plus that allowance, `R₁` the
+    /// The corners of a box holding every end of `segments` (seen from the query's centre),
+    /// their rounding allowance `10⁻¹²(Σ|corner|₁ + |offset|₁)`, and `BEHIND_SLACK·R₁` plus that allowance, `R₁` the
     /// largest `|corner|₁` ([`NearList::surely_missed`]).
     ends: [Vec2; 4],
     ends_slack: f64,
@@ -165,21 +176,28 @@ pub(super) struct NearList {
 }
 
 impl NearList {
-    /// `kept`'s segments and blocks seen from `centre` (their margin left as it is).
+    /// `kept`'s segments (seen from its centre, taken once a search) and blocks (seen from
+    /// `centre`) for a query round `centre` (their margin left as it is).
     fn recentre(&mut self, kept: &KeptNear, centre: Vec2) {
-        self.segments.clear();
-        self.segments.extend(kept.segments.iter().map(|k| k.near(centre)));
+        if self.search != Some(kept.search) {
+            self.segments.clear();
+            self.segments.extend(kept.segments.iter().map(|k| k.near(kept.centre)));
+            self.search = Some(kept.search);
+        }
+        self.offset = centre - kept.centre;
+        let offset = self.offset;
         self.blocks.clear();
-        self.blocks.extend(kept.blocks.iter().map(|b| b.near(centre)));
+        self.blocks.extend(kept.blocks.iter().map(|b| b.near(centre, offset)));
         // Each difference is within an ulp of its value, for the ends and the corners alike:
         // far inside the room `ends_box` leaves.
         self.set_ends(kept.ends.map(|c| c - centre));
     }
 
-    /// The box of the ends, from its corners.
+    /// The box of the ends, from its corners (and the list's offset, which the side test's
+    /// rounding grows with).
     fn set_ends(&mut self, corners: [Vec2; 4]) {
         self.ends = corners;
-        self.ends_slack = 1e-12 * corners.iter().map(|&c| l1(c)).sum::<f64>();
+        self.ends_slack = 1e-12 * (corners.iter().map(|&c| l1(c)).sum::<f64>() + l1(self.offset));
         let r1 = corners.iter().map(|&c| l1(c)).fold(0.0, f64::max);
         self.ends_behind = BEHIND_SLACK * r1 + self.ends_slack;
     }
@@ -190,8 +208,8 @@ impl NearList {
     ///
     /// Why. Every end `p` lies in the box (the quadrilateral of its corners), and `d × p` and
     /// `d·p` are linear in `p`, so they lie between their values at the corners; their computed
-    /// values differ from the exact ones by a few `ε(|p|₁ + |corner|₁)`, far within the
-    /// allowance. So when every corner's cross exceeds the margin plus the allowance (or every
+    /// values (the side test's from the list's offset) differ from the exact ones by a few
+    /// `ε(|p|₁ + |offset|₁ + |corner|₁)`, far within the allowance. So when every corner's cross exceeds the margin plus the allowance (or every
     /// one is below its negative), every end's computed cross is beyond the margin on that
     /// side, and the side test skips every segment. When every corner's `d·c` is below
     /// `−(BEHIND_SLACK·R₁ + allowance + margin)`, every end has
@@ -223,15 +241,18 @@ impl NearList {
 }
 
 /// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
-/// side of it (judged by `d × (p − centre)`), [`ray_segment`] returns `None` for that ray; `size`
-/// is at least the largest `|pa|₁ + |pb|₁ + |e|₁` of the list's segments ([`Chain::size`]).
+/// side of it (judged by `d × (p − centre)`, computed as `d × (p − k) − d × (centre − k)` from
+/// the centre `k` of the search that found the segment: [`NearList::offset`]), [`ray_segment`]
+/// returns `None` for that ray; `size` is at least the largest `|pa|₁ + |pb|₁ + |e|₁` of the
+/// list's segments ([`Chain::size`]) plus twice `|centre − k|₁`.
 ///
 /// Why. With `α = d × (a − s)` and `β = d × (b − s)` as `ray_segment` rounds them (`s` the
 /// start), its parallel branch misses when `|α| > snap`, and its other branch computes
 /// `u = α/(α − β)` (to rounding `η` in `d × e ≈ β − α`): same-signed `α`, `β` put `u` below 0 or
 /// above 1 by `min(|α|, |β|)/|α − β|`, which exceeds the slack `1e-12` once `min(|α|, |β|)`
-/// exceeds `1e-12·|e| + 2|η|`. Every rounding here (of `a − s`, `a − centre`, the crosses,
-/// `s` itself) is a few ulps of the lengths involved, all within the sum bounded below;
+/// exceeds `1e-12·|e| + 2|η|`. Every rounding here (of `a − s`, `a − k`, `centre − k`, the
+/// crosses and their difference, `s` itself) is a few ulps of the lengths involved, all within
+/// the sum bounded below;
 /// `1e-11` of it is over a thousand times that, plus `3·snap` for the parallel branch. A larger
 /// `size` makes a larger margin, which only skips less.
 fn side_margin(size: f64, centre: Vec2, snap: f64) -> f64 {
@@ -613,7 +634,7 @@ impl Chain {
     #[cfg(test)]
     pub(super) fn segments_near(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
         let (lo, hi) = query_square(centre, half_width);
-        let mut kept = KeptNear::default();
+        let mut kept = KeptNear { centre, ..KeptNear::default() };
         self.segments_meeting(lo, hi, &mut kept);
         out.recentre(&kept, centre);
         out.side_margin = side_margin(self.size(&out.segments), centre, self.snap);
@@ -692,6 +713,8 @@ impl Chain {
     /// box from `lo` to `hi` (parry's inclusive test), in the grid's order, each cell's a
     /// block.
     fn segments_meeting(&self, lo: Vec2, hi: Vec2, kept: &mut KeptNear) {
+        static NEXT_SEARCH: AtomicU64 = AtomicU64::new(0);
+        kept.search = NEXT_SEARCH.fetch_add(1, Ordering::Relaxed);
         let (out, blocks) = (&mut kept.segments, &mut kept.blocks);
         out.clear();
         blocks.clear();
@@ -730,6 +753,7 @@ impl Chain {
     #[cfg(test)]
     pub(super) fn segments_near_by_bvh(&self, centre: Vec2, half_width: f64, out: &mut NearList) {
         out.segments.clear();
+        (out.search, out.offset) = (None, Vec2::ZERO);
         out.blocks.clear();
         let h = Vector::new(half_width, half_width);
         let query = BvhNode::leaf(Aabb::new(to_parry(centre) - h, to_parry(centre) + h), 0);
@@ -827,6 +851,8 @@ impl Chain {
         let start = origin - dir * snap;
         let limit = max_range + 2.0 * snap;
         let mut best: Option<(f64, u32)> = None;
+        // The segments are seen from `offset` short of the origin (see `side_margin`).
+        let shift = dir.cross(near.offset);
         for (block, segments) in near.blocks() {
             // The whole block beyond the margin on one side of the ray's line (each of its
             // segments would be skipped below), or behind the ray's start (each would miss).
@@ -838,7 +864,7 @@ impl Chain {
             for s in segments {
                 // Both ends beyond the margin on one side of the ray's line: `ray_segment`
                 // misses (see `side_margin`), so skip its divisions.
-                let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
+                let (sa, sb) = (dir.cross(s.pa) - shift, dir.cross(s.pb) - shift);
                 if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
                     continue;
                 }
@@ -1059,7 +1085,8 @@ pub(crate) mod tests {
             if dir.cross(head.centre).abs() > head.reach + margin {
                 beside += 1;
                 for s in block {
-                    let (sa, sb) = (dir.cross(s.pa), dir.cross(s.pb));
+                    let shift = dir.cross(near.offset);
+                    let (sa, sb) = (dir.cross(s.pa) - shift, dir.cross(s.pb) - shift);
                     assert!(
                         (sa > margin && sb > margin) || (sa < -margin && sb < -margin),
                         "{centre:?} {dir:?} {sa} {sb} {margin}"
@@ -1224,23 +1251,29 @@ pub(crate) mod tests {
         let reused = before == (kept.chain, kept.lo, kept.hi) && before.0.is_some();
         let mut fresh = NearList::default();
         chain.segments_near(centre, half_width, &mut fresh);
-        let fields = |s: &NearSegment| (s.index, [s.pa.x, s.pa.y, s.pb.x, s.pb.y].map(f64::to_bits));
-        let mut listed: Vec<_> = near.segments.iter().map(fields).collect();
+        // The list's segments are seen from the kept centre, the query `offset` short of it.
+        assert_eq!(near.offset, centre - kept.centre);
+        let mut listed: Vec<_> = near.segments.iter().map(|s| s.index).collect();
+        for s in &near.segments {
+            let (seg, _) = &chain.grid.segments[s.index as usize];
+            assert_eq!((s.pa, s.pb), (seg.a - kept.centre, seg.b - kept.centre));
+        }
         listed.sort_unstable();
         let count = listed.len();
-        listed.dedup_by_key(|f| f.0);
+        listed.dedup();
         assert_eq!(listed.len(), count, "a segment listed twice");
         for s in &fresh.segments {
-            assert!(listed.binary_search(&fields(s)).is_ok(), "{centre:?} {half_width}: {} missing", s.index);
+            assert!(listed.binary_search(&s.index).is_ok(), "{centre:?} {half_width}: {} missing", s.index);
         }
         assert!(near.side_margin >= fresh.side_margin);
-        assert!(near.side_margin >= side_margin(chain.size(&near.segments), centre, chain.snap()));
+        let size = chain.size(&near.segments) + 2.0 * l1(near.offset);
+        assert!(near.side_margin >= side_margin(size, centre, chain.snap()));
         // Its blocks cover the list, each within its cell's reach.
         assert_eq!(near.blocks.iter().map(|b| b.len as usize).sum::<usize>(), near.segments.len());
         for (head, block) in near.blocks() {
             for s in block {
                 for p in [s.pa, s.pb] {
-                    assert!((p - head.centre).norm() <= head.reach);
+                    assert!((p - near.offset - head.centre).norm() <= head.reach);
                 }
             }
         }
