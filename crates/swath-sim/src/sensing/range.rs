@@ -1144,7 +1144,9 @@ impl RangeRing {
     }
 
     /// The readings of a centred ring at `pose` (`heading` its turn) among `wall` and, where
-    /// `discs` gives their largest radius, the ring's discs (made from the centre).
+    /// `discs` gives their largest radius, the ring's discs (made from the centre). Inlined
+    /// into both ways of measuring.
+    #[inline(always)]
     fn read_centred(
         &mut self,
         wall: Option<&Wall>,
