@@ -722,7 +722,8 @@ impl Formation {
                 Neighbours::Crowd { bodies, grid, near } => {
                     // Every body a ray could hit within its range (and no other): the nearest hit
                     // is the same as among all of them. The robot's list, when there is one,
-                    // holds every body the grid's query visits: the same bodies.
+                    // holds every body the grid's query visits: the same bodies. The ring takes
+                    // them as the grid lists them, and is measured here.
                     let me = self.offset + i;
                     ring.measure_listed(wall, pose, |listed| {
                         let keep = |j: usize| {

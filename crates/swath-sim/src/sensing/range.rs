@@ -1127,7 +1127,7 @@ impl RangeRing {
             let mut bodies = core::mem::take(&mut self.bodies);
             bodies.clear();
             if self.detects_robots {
-                list(&mut Listed { into: Into::Bodies(&mut bodies), max_radius: 0.0 });
+                list(&mut Listed { into: Sink::Bodies(&mut bodies), max_radius: 0.0 });
             }
             self.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose);
             self.bodies = bodies;
@@ -1247,28 +1247,32 @@ impl RangeRing {
 /// Where [`RangeRing::measure_listed`] takes the bodies its list gives: each body's disc seen
 /// from a centred ring's centre, or the body itself.
 pub struct Listed<'a> {
-    into: Into<'a>,
+    /// Where the bodies go.
+    into: Sink<'a>,
     /// The largest radius pushed so far (0 before any), length unit.
     max_radius: f64,
 }
 
-enum Into<'a> {
+/// Where [`Listed::push`] puts a body.
+enum Sink<'a> {
+    /// Its disc seen from `origin` (a centred ring's centre).
     Discs { origin: Vec2, discs: &'a mut Vec<DiscFromOrigin> },
+    /// The body itself, as `(centre, radius)` (a ring with mounts off the centre).
     Bodies(&'a mut Vec<(Vec2, f64)>),
 }
 
 impl<'a> Listed<'a> {
     /// Discs seen from `origin`, into `discs`.
     fn discs(origin: Vec2, discs: &'a mut Vec<DiscFromOrigin>) -> Listed<'a> {
-        Listed { into: Into::Discs { origin, discs }, max_radius: 0.0 }
+        Listed { into: Sink::Discs { origin, discs }, max_radius: 0.0 }
     }
 
     /// The body of `radius` about `centre` (world frame, length unit), the next in the list.
     #[inline(always)]
     pub fn push(&mut self, centre: Vec2, radius: f64) {
         match &mut self.into {
-            Into::Discs { origin, discs } => discs.push(DiscFromOrigin::new(*origin, centre, radius)),
-            Into::Bodies(bodies) => bodies.push((centre, radius)),
+            Sink::Discs { origin, discs } => discs.push(DiscFromOrigin::new(*origin, centre, radius)),
+            Sink::Bodies(bodies) => bodies.push((centre, radius)),
         }
         self.max_radius = self.max_radius.max(radius);
     }
