@@ -132,6 +132,17 @@ pub(super) struct NearSegment {
     index: u32,
 }
 
+impl NearSegment {
+    /// The side test of [`Chain::cast_ray_among`]: both ends beyond `margin` on one side of the
+    /// line along `dir` through the query's centre, `shift` being `dir × offset`
+    /// ([`NearList::offset`]); then `ray_segment` misses (see [`side_margin`]).
+    #[inline(always)]
+    fn beside(&self, dir: Vec2, shift: f64, margin: f64) -> bool {
+        let (sa, sb) = (dir.cross(self.pa) - shift, dir.cross(self.pb) - shift);
+        (sa > margin && sb > margin) || (sa < -margin && sb < -margin)
+    }
+}
+
 /// A block of a [`NearList`]: segments whose ends lie near a point, so that a ray passing
 /// far from it skips them whole ([`Chain::cast_ray_among`]).
 #[derive(Debug, Clone, Copy)]
@@ -146,6 +157,28 @@ pub(super) struct NearBlock {
     /// `reach + BEHIND_SLACK·(|centre|₁ + reach)`: the block lies wholly behind the start of a
     /// ray along `d` whose `d·centre` is below `−(behind + margin)` ([`Chain::cast_ray_among`]).
     behind: f64,
+}
+
+impl NearBlock {
+    /// Whether a ray from the query's centre along `dir` skips the block whole
+    /// ([`Chain::cast_ray_among`] says why): beyond `margin` on one side of its line (each
+    /// segment is [`NearSegment::beside`] it), or behind its start (each segment misses).
+    #[inline(always)]
+    fn skipped_by(&self, dir: Vec2, margin: f64) -> bool {
+        self.beside(dir, margin) || self.behind(dir, margin)
+    }
+
+    /// The block beyond `margin` on one side of the line along `dir`.
+    #[inline(always)]
+    fn beside(&self, dir: Vec2, margin: f64) -> bool {
+        dir.cross(self.centre).abs() > self.reach + margin
+    }
+
+    /// The block behind the start of the ray along `dir`.
+    #[inline(always)]
+    fn behind(&self, dir: Vec2, margin: f64) -> bool {
+        dir.dot(self.centre) < -(self.behind + margin)
+    }
 }
 
 /// The share of a block's distance (`|c|₁ + ρ`) by which it must lie behind a ray's start
@@ -168,8 +201,8 @@ pub(super) struct NearList {
     blocks: Vec<NearBlock>,
     side_margin: f64,
     /// The corners of a box holding every end of `segments` (seen from the query's centre),
-    /// their rounding allowance `10⁻¹²(Σ|corner|₁ + |offset|₁)`, and `BEHIND_SLACK·R₁` plus that allowance, `R₁` the
-    /// largest `|corner|₁` ([`NearList::surely_missed`]).
+    /// their rounding allowance `10⁻¹²(Σ|corner|₁ + |offset|₁)`, and `BEHIND_SLACK·R₁` plus
+    /// that allowance, `R₁` the largest `|corner|₁` ([`NearList::surely_missed`]).
     ends: [Vec2; 4],
     ends_slack: f64,
     ends_behind: f64,
@@ -209,9 +242,10 @@ impl NearList {
     /// Why. Every end `p` lies in the box (the quadrilateral of its corners), and `d × p` and
     /// `d·p` are linear in `p`, so they lie between their values at the corners; their computed
     /// values (the side test's from the list's offset) differ from the exact ones by a few
-    /// `ε(|p|₁ + |offset|₁ + |corner|₁)`, far within the allowance. So when every corner's cross exceeds the margin plus the allowance (or every
-    /// one is below its negative), every end's computed cross is beyond the margin on that
-    /// side, and the side test skips every segment. When every corner's `d·c` is below
+    /// `ε(|p|₁ + |offset|₁ + |corner|₁)`, far within the allowance. So when every corner's
+    /// cross exceeds the margin plus the allowance (or every one is below its negative), every
+    /// end's computed cross is beyond the margin on that side, and the side test skips every
+    /// segment. When every corner's `d·c` is below
     /// `−(BEHIND_SLACK·R₁ + allowance + margin)`, every end has
     /// `d·p < −(BEHIND_SLACK·|p| + margin)` (`|p| ≤ |p|₁ ≤ R₁`, `|·|₁` being convex), which is
     /// what skipping a block behind the start rests on: each segment misses. Either way
@@ -854,18 +888,14 @@ impl Chain {
         // The segments are seen from `offset` short of the origin (see `side_margin`).
         let shift = dir.cross(near.offset);
         for (block, segments) in near.blocks() {
-            // The whole block beyond the margin on one side of the ray's line (each of its
-            // segments would be skipped below), or behind the ray's start (each would miss).
-            if dir.cross(block.centre).abs() > block.reach + side_margin
-                || dir.dot(block.centre) < -(block.behind + side_margin)
-            {
+            // The whole block beside the ray's line or behind its start.
+            if block.skipped_by(dir, side_margin) {
                 continue;
             }
             for s in segments {
                 // Both ends beyond the margin on one side of the ray's line: `ray_segment`
-                // misses (see `side_margin`), so skip its divisions.
-                let (sa, sb) = (dir.cross(s.pa) - shift, dir.cross(s.pb) - shift);
-                if (sa > side_margin && sb > side_margin) || (sa < -side_margin && sb < -side_margin) {
+                // misses, so skip its divisions.
+                if s.beside(dir, shift, side_margin) {
                     continue;
                 }
                 let (seg, _) = self.grid.segments.get(s.index as usize)?;
@@ -1072,33 +1102,29 @@ pub(crate) mod tests {
         chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
         let margin = near.side_margin;
         let start = centre - dir * chain.snap;
-        let missed = near.surely_missed(dir);
-        if missed {
-            for s in &near.segments {
+        let shift = dir.cross(near.offset);
+        // Every segment of `segments` missed by the ray (`ray_segment` itself).
+        let all_missed = |segments: &[NearSegment]| {
+            for s in segments {
                 let (seg, _) = &chain.grid.segments[s.index as usize];
                 let hit = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, chain.snap);
                 assert_eq!(hit, None, "{centre:?} {dir:?} {s:?}");
             }
+        };
+        let missed = near.surely_missed(dir);
+        if missed {
+            all_missed(&near.segments);
         }
         let (mut beside, mut behind) = (0, 0);
         for (head, block) in near.blocks() {
-            if dir.cross(head.centre).abs() > head.reach + margin {
+            if head.beside(dir, margin) {
                 beside += 1;
                 for s in block {
-                    let shift = dir.cross(near.offset);
-                    let (sa, sb) = (dir.cross(s.pa) - shift, dir.cross(s.pb) - shift);
-                    assert!(
-                        (sa > margin && sb > margin) || (sa < -margin && sb < -margin),
-                        "{centre:?} {dir:?} {sa} {sb} {margin}"
-                    );
+                    assert!(s.beside(dir, shift, margin), "{centre:?} {dir:?} {s:?} {margin}");
                 }
-            } else if dir.dot(head.centre) < -(head.behind + margin) {
+            } else if head.behind(dir, margin) {
                 behind += 1;
-                for s in block {
-                    let (seg, _) = &chain.grid.segments[s.index as usize];
-                    let hit = ray_segment_with(start, dir, seg.a, seg.b, seg.e, seg.parallel, chain.snap);
-                    assert_eq!(hit, None, "{centre:?} {dir:?} {s:?}");
-                }
+                all_missed(block);
             }
         }
         (beside, behind, missed)
