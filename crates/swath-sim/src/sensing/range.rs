@@ -1087,30 +1087,23 @@ impl RangeRing {
     /// bits as a cast per ray. The heading's unit vector, which turns every ray (module docs),
     /// is the measurement's one `sincos` besides those of the rays of cones.
     pub fn measure(&mut self, world: &RayWorld<'_>, pose: Pose) -> &[Option<WallReturn>] {
-        let heading = Rotation::new(pose.phi);
         if !self.centred {
-            let prepared = Prepared::whole(world);
+            let (prepared, heading) = (Prepared::whole(world), Rotation::new(pose.phi));
             for ((sensor, rng), reading) in self.sensors.iter().zip(&mut self.rngs).zip(&mut self.readings) {
                 *reading = sensor.measure_near(world, &prepared, pose, heading, rng);
             }
             return &self.readings;
         }
-        let mut discs = None;
-        if self.detects_robots {
-            // The bodies but the skipped one, as two runs, in order.
-            let (before, after) = match world.skip {
-                Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
-                _ => (world.bodies, &[][..]),
-            };
-            self.discs.clear();
-            self.discs.reserve(before.len() + after.len());
-            let mut listed = Listed::discs(pose.position(), &mut self.discs);
+        // The bodies but the skipped one, as two runs, in order.
+        let (before, after) = match world.skip {
+            Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
+            _ => (world.bodies, &[][..]),
+        };
+        self.measure_listed(world.wall, pose, |listed| {
             for &(c, r) in before.iter().chain(after) {
                 listed.push(c, r);
             }
-            discs = Some(listed.max_radius);
-        }
-        self.read_centred(world.wall, pose, heading, discs)
+        })
     }
 
     /// [`RangeRing::measure`] in the world of `wall` and of the bodies `list` gives: it is called
@@ -1133,6 +1126,7 @@ impl RangeRing {
             self.bodies = bodies;
             return &self.readings;
         }
+        // The largest radius of the discs, where the ring sees robots.
         let mut discs = None;
         if self.detects_robots {
             self.discs.clear();
@@ -1140,20 +1134,7 @@ impl RangeRing {
             list(&mut listed);
             discs = Some(listed.max_radius);
         }
-        self.read_centred(wall, pose, Rotation::new(pose.phi), discs)
-    }
-
-    /// The readings of a centred ring at `pose` (`heading` its turn) among `wall` and, where
-    /// `discs` gives their largest radius, the ring's discs (made from the centre). Inlined
-    /// into both ways of measuring.
-    #[inline(always)]
-    fn read_centred(
-        &mut self,
-        wall: Option<&Wall>,
-        pose: Pose,
-        heading: Rotation,
-        discs: Option<f64>,
-    ) -> &[Option<WallReturn>] {
+        let heading = Rotation::new(pose.phi);
         let RangeRing { sensors, rngs, readings, near, discs: made, batch, max_range, .. } = self;
         let prepared = Prepared {
             wall: wall.map(|w| w.near(pose.position(), *max_range, near)),
