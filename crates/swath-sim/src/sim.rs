@@ -232,7 +232,8 @@ pub(crate) struct Formation {
     /// then take [`ideal_command`] (as in W3), else [`FollowerSensing::command`].
     ideal_followers: bool,
     /// Robots' discs `(centre, radius)` this period, for rays that see bodies: this formation's
-    /// own (alone), or those of a crowd near the robot whose ring is measured.
+    /// own, for a formation alone (a crowd's rings take theirs from its grid as it lists them:
+    /// `RangeRing::measure_listed`).
     bodies: Vec<(Vec2, f64)>,
     /// Per robot, its last exactly computed wall distance and where it was, for the rings: a
     /// ring whose reach is below a lower bound on the wall distance skips its wall casts.
