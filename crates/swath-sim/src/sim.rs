@@ -990,7 +990,12 @@ impl Formation {
             let clearance = match bound {
                 Some(bound) if bound_suffices => WallClearance { distance: bound, exact: false },
                 _ => {
-                    let d = wall.distance_from(p, &mut self.wall_hints[i]);
+                    let hint = &mut self.wall_hints[i];
+                    // A ring's wall segments, kept near the robot, usually answer it.
+                    let d = match self.rings.get(i).and_then(Option::as_ref) {
+                        Some(ring) => wall.distance_near(p, ring.near_scratch(), hint),
+                        None => wall.distance_from(p, hint),
+                    };
                     self.wall_anchors[i] = Some((p, d));
                     self.metrics.add_wall_distance(d);
                     WallClearance { distance: d, exact: true }

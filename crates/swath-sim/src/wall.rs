@@ -667,6 +667,20 @@ impl Wall {
         }
     }
 
+    /// [`Wall::distance_from`] helped by `scratch`, the storage of a ring's [`Wall::near`]
+    /// queries from near `p`: on a polyline, when the segments it kept surely hold the closest
+    /// one, the distance is found among them (a few dozen, just read) instead of by the BVH's
+    /// search; the same bits either way, and `hint` updated alike.
+    pub fn distance_near(&self, p: Vec2, scratch: &NearScratch, hint: &mut NearestHint) -> f64 {
+        if let Geometry::Chain(c) = &self.geometry
+            && let Some((q, i)) = c.closest_point_kept(p, &scratch.kept, hint.segment)
+        {
+            hint.segment = Some(i);
+            return (p - q).norm();
+        }
+        self.distance_from(p, hint)
+    }
+
     /// Largest deviation, length units, between the curve the queries use and the true curve:
     /// 0 for circles, ellipses and polylines; for sines the sagitta
     /// `|amplitude|·frequency²·h²/8 ≤` [`SINE_TOLERANCE`] of the sampling step `h` (0 for a

@@ -1169,6 +1169,12 @@ impl RangeRing {
         self.readings.iter().flatten().copied()
     }
 
+    /// The storage of the ring's [`Wall::near`] queries: the wall segments it kept near the
+    /// robot ([`Wall::distance_near`] reads them).
+    pub fn near_scratch(&self) -> &NearScratch {
+        &self.near
+    }
+
     /// `(d, β)` of a robot of body radius `target_radius` derived from the latest readings
     /// alone (ring mode of the relative sensing), searching the half of the ring within π/2 of
     /// `expected_bearing` (radians, body frame: `σπ/2` for the predecessor of a follower on

@@ -339,6 +339,9 @@ pub(super) struct Chain {
     closed: bool,
     /// On-wall band, length units (see [`ON_WALL_RELATIVE`]).
     snap: f64,
+    /// The largest `|x|` or `|y|` of a vertex, length units: the size the rounding of a
+    /// closest point is relative to ([`Chain::closest_point_kept`]).
+    scale: f64,
     /// The BVH's leaf boxes on a grid, for [`Chain::segments_meeting`].
     grid: SegmentGrid,
 }
@@ -619,6 +622,7 @@ impl Chain {
             polyline,
             closed,
             snap: ON_WALL_RELATIVE * scale,
+            scale,
             grid: SegmentGrid::new(segments, boxes),
         }
     }
@@ -982,6 +986,84 @@ impl Chain {
         best.map(|(i, (_, q))| (q, i))
     }
 
+    /// The closest point of the chain to `p` and its segment, found among `kept`'s segments
+    /// (a ring's, [`Chain::segments_near_kept`]) when they surely hold one of the least
+    /// distance as [`Chain::closest_point_below`] computes it; `None` when they may not (a
+    /// list of another chain, `p` not well inside its square, or not finite). The search
+    /// starts from `hint`, the last closest segment ([`Chain::closest_point_from`]), and
+    /// skips a block of the list whose cell lies farther than the best so far: one of the kept
+    /// segments at the least distance, the same distance, bit for bit, as the search of the
+    /// whole chain finds.
+    ///
+    /// Why they hold it. A segment not kept has a leaf box that misses the kept square
+    /// `[lo, hi]` (parry's inclusive test, [`Chain::segments_meeting`]): on one axis every
+    /// point of it lies beyond the square, so at least `m` from `p`, `m` the least distance
+    /// from `p` to a side of the square. Its computed distance is that of a computed point
+    /// within a few `ε·scale` of the segment (`a`, `b`, or `a + u e` with `u` in `[0, 1]`),
+    /// with a relative rounding of a few `ε`: at least `m(1 − 4ε) − 8ε·scale`. So a kept
+    /// distance below `m(1 − 10⁻¹²) − 10⁻¹²·scale` (`m` computed, within `ε` of itself) is
+    /// below every distance not kept, and the least kept one is the least of all.
+    ///
+    /// Why a block skipped holds no nearer segment. Its segments lie within the cell's radius
+    /// `r` of the cell's centre `c` ([`KeptBlock`]), so each is at least `|p − c| − r` from
+    /// `p`, and by the bound above its computed distance exceeds `best` when
+    /// `|p − c| > best(1 + 10⁻⁹) + 10⁻⁹·scale + r` (compared squared, each side computed
+    /// within a few `ε` of itself). A segment whose squared distance exceeds
+    /// `(best(1 + 10⁻⁹))²` (of normal size, `best > 10⁻¹⁰⁰`) is farther than `best` by far
+    /// more than the roundings of the square and of the norm: its root is not taken.
+    pub(super) fn closest_point_kept(
+        &self,
+        p: Vec2,
+        kept: &KeptNear,
+        hint: Option<u32>,
+    ) -> Option<(Vec2, u32)> {
+        if kept.chain != Some(self.id) {
+            return None;
+        }
+        let (lo, hi) = (kept.lo, kept.hi);
+        let m = (p.x - lo.x).min(hi.x - p.x).min(p.y - lo.y).min(hi.y - p.y);
+        // (`min` ignores a NaN: a NaN `p` fails here on its own.)
+        if !(m > 0.0 && p.is_finite()) {
+            return None;
+        }
+        let distance = |a: Vec2, b: Vec2| {
+            let q = project_on_segment(a, b, p);
+            ((q - p).norm(), q)
+        };
+        let mut best = hint.filter(|&i| (i as usize) < self.polyline.num_segments()).map(|i| {
+            let (a, b) = self.segment(i);
+            let (d, q) = distance(a, b);
+            (d, q, i)
+        });
+        let slack = 1e-9 * self.scale;
+        let mut rest = kept.segments.as_slice();
+        for block in &kept.blocks {
+            let (segments, after) = rest.split_at(rest.len().min(block.len as usize));
+            rest = after;
+            if let Some((d, _, _)) = best {
+                let far = d * (1.0 + 1e-9) + slack + block.cell_radius;
+                let c = block.cell_centre - p;
+                if c.dot(c) > far * far {
+                    continue;
+                }
+            }
+            for s in segments {
+                let q = project_on_segment(s.a, s.b, p);
+                let v = q - p;
+                // Farther by more than rounding (a square of normal size), without the root.
+                if best.is_some_and(|(b, _, _)| b > 1e-100 && v.dot(v) > (b * (1.0 + 1e-9)).powi(2)) {
+                    continue;
+                }
+                let d = v.norm();
+                if best.is_none_or(|(b, _, _)| d < b) {
+                    best = Some((d, q, s.index));
+                }
+            }
+        }
+        let (d, q, index) = best?;
+        (d < m * (1.0 - 1e-12) - 1e-12 * self.scale).then_some((q, index))
+    }
+
     /// Even-odd inside test for closed chains (`None` when open); points within the on-wall
     /// band are not inside. `O(n)`.
     pub(super) fn contains(&self, p: Vec2) -> Option<bool> {
@@ -1264,6 +1346,58 @@ pub(crate) mod tests {
                 }
                 hint = Some(want_segment);
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// Random polylines (on a grid too, where distances tie) and walks of points near and
+        /// on them, each kept list found round a point of the walk and asked from the next
+        /// ones: the kept lists' closest point, when they answer, is at the unbounded search's
+        /// distance, bit for bit, and its segment there; they answer whenever the closest
+        /// segment is well inside the square; another chain's list and a NaN never answer.
+        #[test]
+        fn a_kept_closest_point_is_at_the_closest_distance(
+            raw in raw_points(20.0, 2..60),
+            closed in any::<bool>(),
+            start in (-30.0..30.0f64, -30.0..30.0f64),
+            walk in proptest::collection::vec((-2.0..2.0f64, -2.0..2.0f64, 0usize..4), 1..40),
+            half_width in 0.5..12.0f64,
+            stale in 0u32..100,
+        ) {
+            let Some(points) = polyline(&raw, closed) else { return Ok(()) };
+            let chain = Chain::new(&points, closed);
+            let other = Chain::new(&points, closed);
+            let (mut p, mut kept, mut near) = (Vec2::new(start.0, start.1), KeptNear::default(), NearList::default());
+            for (k, (dx, dy, kind)) in walk.into_iter().enumerate() {
+                p = match kind {
+                    0 => points[(stale as usize) % points.len()],
+                    1 => (points[0] + points[points.len() - 1]) * 0.5,
+                    _ => p + Vec2::new(dx, dy),
+                };
+                if k % 3 == 0 {
+                    chain.segments_near_kept(p, half_width, &mut kept, &mut near);
+                }
+                let (want, want_segment) = chain.closest_point_and_segment(p);
+                let want_distance = (p - want).norm();
+                let (lo, hi) = (kept.lo, kept.hi);
+                let room = (p.x - lo.x).min(hi.x - p.x).min(p.y - lo.y).min(hi.y - p.y);
+                let inside = room > 2.0 * want_distance + 1e-6;
+                for hint in [None, Some(want_segment), Some(stale)] {
+                    match chain.closest_point_kept(p, &kept, hint) {
+                        Some((q, i)) => {
+                            prop_assert_eq!((p - q).norm().to_bits(), want_distance.to_bits(), "{:?} from {:?}", p, hint);
+                            let (a, b) = chain.segment(i);
+                            prop_assert!(q.same_bits(project_on_segment(a, b, p)));
+                        }
+                        None => prop_assert!(!inside, "{:?}: inside the kept square, no answer", p),
+                    }
+                    prop_assert!(other.closest_point_kept(p, &kept, hint).is_none());
+                }
+            }
+            let nan = Vec2::new(f64::NAN, 0.0);
+            prop_assert!(chain.closest_point_kept(nan, &kept, Some(0)).is_none());
         }
     }
 
