@@ -28,7 +28,7 @@ use crate::rng::{Device, Rng, stream};
 use crate::scenario::{Fault, FaultKind, LeaderMode, Scenario};
 use crate::sensing::{
     BodyGrid, Link, LinkTruth, Odometry, RangeRing, RayWorld, RelativeDevice, RelativeMode, RelativeTarget,
-    alpha_from_bearing,
+    RingScratch, alpha_from_bearing,
 };
 use crate::wall::{NearestHint, Wall};
 
@@ -163,13 +163,22 @@ enum LeaderController {
 }
 
 /// The sensing and communication of one follower `R_i` and its predecessor `R_{i−1}`.
+///
+/// Laid out in this order (`repr(C)`): what every period reads, the devices and the link,
+/// together, and their generators, which only noise, loss and some links draw from, after
+/// them, so that a crowd's period fetches fewer lines of memory.
+#[repr(C)]
 struct FollowerLink {
     /// On `R_i`, toward `R_{i−1}`: `(d, β)`.
-    to_predecessor: (RelativeDevice, Rng),
+    to_predecessor: RelativeDevice,
     /// On `R_{i−1}`, toward `R_i`: the bearing whose negative is `α_i`.
-    to_follower: (RelativeDevice, Rng),
+    to_follower: RelativeDevice,
     /// `R_{i−1}` → `R_i`.
-    link: (Link, Rng),
+    link: Link,
+    /// The generators of `to_predecessor`, `to_follower` and `link`.
+    to_predecessor_rng: Rng,
+    to_follower_rng: Rng,
+    link_rng: Rng,
 }
 
 /// Oldest held message a follower acts on, seconds; older, it stops (the link went silent).
@@ -235,6 +244,8 @@ pub(crate) struct Formation {
     /// own, for a formation alone (a crowd's rings take theirs from its grid as it lists them:
     /// `RangeRing::measure_listed`).
     bodies: Vec<(Vec2, f64)>,
+    /// The storage a crowd's rings list their bodies into, one for all of them.
+    ring_scratch: RingScratch,
     /// Per robot, its last exactly computed wall distance and where it was, for the rings: a
     /// ring whose reach is below a lower bound on the wall distance skips its wall casts.
     ray_anchors: Vec<Option<(Vec2, f64)>>,
@@ -418,15 +429,12 @@ impl Formation {
         let seed = scenario.seed;
         let links = (2..=f.followers + 1)
             .map(|i| FollowerLink {
-                to_predecessor: (
-                    RelativeDevice::new(sensing.relative),
-                    stream(seed, offset + i, Device::RelativeToPredecessor),
-                ),
-                to_follower: (
-                    RelativeDevice::new(sensing.relative),
-                    stream(seed, offset + i - 1, Device::RelativeToFollower),
-                ),
-                link: (Link::new(sensing.link), stream(seed, offset + i - 1, Device::LinkToFollower)),
+                to_predecessor: RelativeDevice::new(sensing.relative),
+                to_follower: RelativeDevice::new(sensing.relative),
+                link: Link::new(sensing.link),
+                to_predecessor_rng: stream(seed, offset + i, Device::RelativeToPredecessor),
+                to_follower_rng: stream(seed, offset + i - 1, Device::RelativeToFollower),
+                link_rng: stream(seed, offset + i - 1, Device::LinkToFollower),
             })
             .collect();
         let ring_mode = sensing.relative.mode == RelativeMode::Ring;
@@ -464,6 +472,7 @@ impl Formation {
             rings_see_robots,
             ideal_followers,
             bodies: Vec::with_capacity(f.followers + 1),
+            ring_scratch: RingScratch::default(),
             ray_anchors: vec![None; f.followers + 1],
             ray_margin,
             drive,
@@ -726,7 +735,7 @@ impl Formation {
                     // holds every body the grid's query visits: the same bodies. The ring takes
                     // them as the grid lists them, and is measured here.
                     let me = self.offset + i;
-                    ring.measure_listed(wall, pose, |listed| {
+                    ring.measure_listed(&mut self.ring_scratch, wall, pose, |listed| {
                         let keep = |j: usize| {
                             if let Some(&(c, r)) = bodies.get(j).filter(|_| j != me) {
                                 listed.push(c, r);
@@ -1107,7 +1116,7 @@ impl FollowerSensing<'_> {
             radius: self.radii[k + 1],
             expected_bearing: -sigma * FRAC_PI_2,
         };
-        let (dev, rng) = &mut l.to_follower;
+        let (dev, rng) = (&mut l.to_follower, &mut l.to_follower_rng);
         if let Some(seen) = dev
             .measure_truth(t, truth.to_follower, &target, self.rings[k].as_ref(), rng)
             .filter(|_| !link_silent)
@@ -1117,19 +1126,19 @@ impl FollowerSensing<'_> {
                 omega: pred.command.omega,
                 alpha: alpha_from_bearing(seen.bearing),
             };
-            l.link.0.send(message, &mut l.link.1);
+            l.link.send(message, &mut l.link_rng);
         }
         // A held message older than STALE_MESSAGE describes a predecessor that may have stopped
         // long ago: following it would run away, so it counts as no message. (Age 0, a message
         // of this period, is fresh for any dt: 0 · dt = 0; without the conversion.)
         let fresh = |age: Option<u64>| age.is_some_and(|a| a == 0 || a as f64 * dt <= STALE_MESSAGE);
-        let message = l.link.0.receive().filter(|_| fresh(l.link.0.age()));
+        let message = l.link.receive().filter(|_| fresh(l.link.age()));
         let target = RelativeTarget {
             position: pred.pose.position(),
             radius: self.radii[k],
             expected_bearing: sigma * FRAC_PI_2,
         };
-        let (dev, rng) = &mut l.to_predecessor;
+        let (dev, rng) = (&mut l.to_predecessor, &mut l.to_predecessor_rng);
         let measurement = dev
             .measure_truth(t, truth.to_predecessor, &target, self.rings[k + 1].as_ref(), rng)
             .filter(|_| !blind);

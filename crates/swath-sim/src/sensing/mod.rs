@@ -55,7 +55,7 @@ pub mod relative;
 pub use link::{Link, LinkParams};
 pub use odometry::{Odometry, OdometryParams};
 pub use range::{
-    BodyGrid, Mount, Preset, RangeFinder, RangeParams, RangeRing, RangeSpec, RayWorld, Response,
+    BodyGrid, Mount, Preset, RangeFinder, RangeParams, RangeRing, RangeSpec, RayWorld, Response, RingScratch,
 };
 pub use relative::{
     RangeBearing, RelativeDevice, RelativeError, RelativeMode, RelativeParams, RelativeTarget, SampleHold,

@@ -987,11 +987,8 @@ pub struct RangeRing {
     centred: bool,
     /// Storage for the wall segments near the robot ([`Wall::near`]).
     near: NearScratch,
-    /// Storage for the bodies seen from the centre ([`RangeRing::measure`]).
-    discs: Vec<DiscFromOrigin>,
-    /// Storage for the bodies listed to a ring that is not centred
-    /// ([`RangeRing::measure_listed`]).
-    bodies: Vec<(Vec2, f64)>,
+    /// Storage for the bodies [`RangeRing::measure`] lists.
+    scratch: RingScratch,
     /// [`RangeRing::reach`], fixed with the sensors: computed once.
     reach: f64,
     /// The longest range of the sensors, length unit (0 without): fixed, computed once.
@@ -1051,8 +1048,7 @@ impl RangeRing {
             neighbours,
             centred,
             near: NearScratch::default(),
-            discs: Vec::new(),
-            bodies: Vec::new(),
+            scratch: RingScratch::default(),
             reach,
             max_range,
             detects_robots,
@@ -1099,43 +1095,49 @@ impl RangeRing {
             Some(i) if i < world.bodies.len() => (&world.bodies[..i], &world.bodies[i + 1..]),
             _ => (world.bodies, &[][..]),
         };
-        self.measure_listed(world.wall, pose, |listed| {
+        let mut scratch = core::mem::take(&mut self.scratch);
+        self.measure_listed(&mut scratch, world.wall, pose, |listed| {
             for &(c, r) in before.iter().chain(after) {
                 listed.push(c, r);
             }
-        })
+        });
+        self.scratch = scratch;
+        &self.readings
     }
 
     /// [`RangeRing::measure`] in the world of `wall` and of the bodies `list` gives: it is called
     /// once (where the ring sees robots) to [`Listed::push`] each body, in order, and the
     /// readings are those of `measure` in a [`RayWorld`] of those bodies without a skipped one,
     /// bit for bit. A centred ring makes its discs as they come, without a list of bodies.
+    ///
+    /// The bodies go into `scratch`, which holds nothing between calls: one for many rings
+    /// (a formation's) stays in the cache, where each ring's own would be fetched again.
     pub fn measure_listed(
         &mut self,
+        scratch: &mut RingScratch,
         wall: Option<&Wall>,
         pose: Pose,
         list: impl FnOnce(&mut Listed<'_>),
     ) -> &[Option<WallReturn>] {
         if !self.centred {
-            let mut bodies = core::mem::take(&mut self.bodies);
+            let bodies = &mut scratch.bodies;
             bodies.clear();
             if self.detects_robots {
-                list(&mut Listed { into: Sink::Bodies(&mut bodies), max_radius: 0.0 });
+                list(&mut Listed { into: Sink::Bodies(bodies), max_radius: 0.0 });
             }
-            self.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose);
-            self.bodies = bodies;
-            return &self.readings;
+            return self.measure(&RayWorld { wall, bodies, skip: None }, pose);
         }
         // The largest radius of the discs, where the ring sees robots.
         let mut discs = None;
+        let made = &mut scratch.discs;
         if self.detects_robots {
-            self.discs.clear();
-            let mut listed = Listed::discs(pose.position(), &mut self.discs);
+            made.clear();
+            let mut listed = Listed::discs(pose.position(), made);
             list(&mut listed);
             discs = Some(listed.max_radius);
         }
         let heading = Rotation::new(pose.phi);
-        let RangeRing { sensors, rngs, readings, near, discs: made, batch, max_range, .. } = self;
+        let RangeRing { sensors, rngs, readings, near, batch, max_range, .. } = self;
         let prepared = Prepared {
             wall: wall.map(|w| w.near(pose.position(), *max_range, near)),
             discs: discs.map(|_| &made[..]),
@@ -1229,6 +1231,14 @@ impl RangeRing {
             bearing: wrap_angle(Vec2::new(sx, sy).angle()),
         })
     }
+}
+
+/// Storage for the bodies a [`RangeRing::measure_listed`] call is given (the discs seen from
+/// a centred ring's centre, or the bodies themselves), reused from call to call.
+#[derive(Debug, Clone, Default)]
+pub struct RingScratch {
+    discs: Vec<DiscFromOrigin>,
+    bodies: Vec<(Vec2, f64)>,
 }
 
 /// Where [`RangeRing::measure_listed`] takes the bodies its list gives: each body's disc seen
@@ -1553,7 +1563,7 @@ mod tests {
             let mut ring = RangeRing::new(&spec, 3, 2);
             let mut listed = ring.clone();
             let expected = ring.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose).to_vec();
-            let got = listed.measure_listed(wall, pose, |list| {
+            let got = listed.measure_listed(&mut RingScratch::default(), wall, pose, |list| {
                 for &(c, r) in &bodies {
                     list.push(c, r);
                 }

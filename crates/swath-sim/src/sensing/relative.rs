@@ -198,20 +198,27 @@ pub struct RelativeTarget {
 
 /// One relative sensor of one robot (toward its predecessor, or toward its follower), in
 /// either mode, with its sample-and-hold.
+///
+/// What every call reads (the flag, the mode and the hold; 64 bytes) comes first, on a line
+/// of memory of its own (`repr(C)`, aligned to 64): one line fetched a call, not three.
 #[derive(Debug, Clone)]
+#[repr(C, align(64))]
 pub struct RelativeDevice {
-    params: RelativeParams,
-    sensor: RangeBearing,
-    hold: SampleHold<RelativeMeasurement>,
     /// A noiseless range-and-bearing sensor sampled every period (the ideal one): each call
     /// is the truth through the sensor's limits, and the hold is not used.
     every_period_noiseless: bool,
+    /// `params.mode`, fixed with them.
+    mode: RelativeMode,
+    hold: SampleHold<RelativeMeasurement>,
+    params: RelativeParams,
+    sensor: RangeBearing,
 }
 
 impl RelativeDevice {
     /// A device with `params` (validated).
     pub fn new(params: RelativeParams) -> RelativeDevice {
         RelativeDevice {
+            mode: params.mode,
             params,
             sensor: RangeBearing::new(params),
             hold: SampleHold::new(params.update_period),
@@ -290,7 +297,7 @@ impl RelativeDevice {
         ring: Option<&RangeRing>,
         rng: &mut Rng,
     ) -> Option<RelativeMeasurement> {
-        let (mode, sensor) = (self.params.mode, &self.sensor);
+        let (mode, sensor) = (self.mode, &self.sensor);
         self.hold.sample(t, || match mode {
             RelativeMode::RangeBearing => sensor.measure_truth(truth(), rng),
             RelativeMode::Ring => ring?.estimate_relative(target.expected_bearing, target.radius),
