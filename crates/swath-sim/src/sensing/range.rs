@@ -752,6 +752,10 @@ const BATCH: usize = 8;
 
 /// A ring's sensors as one batch ([`RangeRing::measure`]): centred, at most [`BATCH`] of them,
 /// each of a single ray. Entries past the sensors are zero.
+///
+/// It also holds, beside the rays, what an exact sensor's return and
+/// [`RangeRing::estimate_relative`] read of the sensors (copies of their values): a crowd's
+/// period then fetches a few lines of the ring rather than a line or two of each sensor.
 #[derive(Debug, Clone)]
 struct Batch {
     /// Each sensor's [`RangeFinder::axis`], coordinates apart.
@@ -762,25 +766,77 @@ struct Batch {
     /// Bit `k` set for each sensor `k`, and for each that sees robots' bodies.
     all: u32,
     seeing: u32,
+    /// Bit `k` set for each [`RangeFinder::exact`] sensor `k`, its return made here from its
+    /// `min_range` (length unit) and mount angle ([`Batch::exact_return`]).
+    exact: u32,
+    min_range: [f64; BATCH],
+    mount_angle: [f64; BATCH],
+    /// [`RangeRing::neighbours`] and, bit `k` for sensor `k`, [`RangeRing::facing`].
+    neighbours: [[u8; 2]; BATCH],
+    facing: [u32; 2],
 }
 
 impl Batch {
-    /// `sensors` as a batch, if they make one.
-    fn of(sensors: &[RangeFinder], centred: bool) -> Option<Batch> {
+    /// `sensors` as a batch, if they make one, with their `neighbours` and `facing`.
+    fn of(
+        sensors: &[RangeFinder],
+        centred: bool,
+        neighbours: &[[usize; 2]],
+        facing: &[Vec<bool>; 2],
+    ) -> Option<Batch> {
         if !centred || sensors.len() > BATCH || sensors.iter().any(|s| s.params.rays > 1) {
             return None;
         }
-        let mut batch =
-            Batch { axes_x: [0.0; BATCH], axes_y: [0.0; BATCH], max_range: [0.0; BATCH], all: 0, seeing: 0 };
+        let mut batch = Batch {
+            axes_x: [0.0; BATCH],
+            axes_y: [0.0; BATCH],
+            max_range: [0.0; BATCH],
+            all: 0,
+            seeing: 0,
+            exact: 0,
+            min_range: [0.0; BATCH],
+            mount_angle: [0.0; BATCH],
+            neighbours: [[0; 2]; BATCH],
+            facing: [0; 2],
+        };
         for (k, s) in sensors.iter().enumerate() {
             (batch.axes_x[k], batch.axes_y[k], batch.max_range[k]) = (s.axis.x, s.axis.y, s.params.max_range);
+            (batch.min_range[k], batch.mount_angle[k]) = (s.params.min_range, s.mount.angle);
+            // Indices below BATCH = 8.
+            batch.neighbours[k] = neighbours[k].map(|j| j as u8);
             batch.all |= 1 << k;
             if s.params.detect_robots {
                 batch.seeing |= 1 << k;
             }
+            if s.exact {
+                batch.exact |= 1 << k;
+            }
+            for (mask, faces) in batch.facing.iter_mut().zip(facing) {
+                if faces[k] {
+                    *mask |= 1 << k;
+                }
+            }
         }
         Some(batch)
     }
+
+    /// [`RangeFinder::return_of`] of sensor `k` for a hit at `t`, where the sensor is exact and
+    /// `t` finite: its [`exact_reading`], at a mount on the centre (`along` ±0 adds nothing).
+    /// `None` elsewhere, for the sensor's own.
+    #[inline(always)]
+    fn exact_return(&self, k: usize, t: f64) -> Option<Option<WallReturn>> {
+        (self.exact >> k & 1 != 0 && t.is_finite()).then(|| {
+            let range = exact_reading(t, self.min_range[k], self.max_range[k])?;
+            Some(WallReturn { mount_angle: self.mount_angle[k], range })
+        })
+    }
+}
+
+/// The reading of an exact sensor ([`RangeFinder::exact`]) of a finite distance `t`: nothing
+/// below `min_range`, else `t` clamped to the range.
+#[inline(always)]
+fn exact_reading(t: f64, min_range: f64, max_range: f64) -> Option<f64> {
+    (t >= min_range).then(|| t.clamp(min_range, max_range))
 }
 
 /// The directions of a batch of single rays from one origin, coordinates apart, and which are
@@ -910,7 +966,7 @@ impl RangeFinder {
     fn reading_of(&self, t: f64, rng: &mut Rng) -> Option<f64> {
         let p = &self.params;
         if self.exact && t.is_finite() {
-            return (t >= p.min_range).then(|| t.clamp(p.min_range, p.max_range));
+            return exact_reading(t, p.min_range, p.max_range);
         }
         self.reading(t, rng)
     }
@@ -1040,7 +1096,7 @@ impl RangeRing {
         let max_range = sensors.iter().map(|s| s.params.max_range).fold(0.0, f64::max);
         let detects_robots = sensors.iter().any(|s| s.params.detect_robots);
         let facing = FACING_BEARINGS.map(|b| spec.mounts.iter().map(|m| faces(m.angle, b)).collect());
-        let batch = Batch::of(&sensors, centred);
+        let batch = Batch::of(&sensors, centred, &neighbours, &facing);
         RangeRing {
             readings: vec![None; sensors.len()],
             sensors,
@@ -1145,10 +1201,11 @@ impl RangeRing {
         };
         if let Some(batch) = batch {
             let hits = nearest_hits(batch, &prepared, pose.position(), heading);
-            for (((sensor, rng), reading), hit) in
-                sensors.iter().zip(rngs.iter_mut()).zip(readings.iter_mut()).zip(hits)
+            for (k, (((sensor, rng), reading), hit)) in
+                sensors.iter().zip(rngs.iter_mut()).zip(readings.iter_mut()).zip(hits).enumerate()
             {
-                *reading = hit.and_then(|t| sensor.return_of(t, rng));
+                *reading =
+                    hit.and_then(|t| batch.exact_return(k, t).unwrap_or_else(|| sensor.return_of(t, rng)));
             }
         } else {
             // `prepared` holds all the world the rays see (their origin is the centre).
@@ -1193,23 +1250,52 @@ impl RangeRing {
         expected_bearing: f64,
         target_radius: f64,
     ) -> Option<RelativeMeasurement> {
+        // Where the bearing is one of `FACING_BEARINGS`, whether each sensor faces the half
+        // was found once. A batch holds that, the neighbours and the axes beside its rays.
+        let facing = FACING_BEARINGS.iter().position(|b| b.to_bits() == expected_bearing.to_bits());
+        match &self.batch {
+            Some(b) => self.estimate(
+                expected_bearing,
+                target_radius,
+                facing.and_then(|i| b.facing.get(i)).map(|&mask| move |k: usize| mask >> k & 1 != 0),
+                |k| b.neighbours[k].map(usize::from),
+                |k| Vec2::new(b.axes_x[k], b.axes_y[k]),
+            ),
+            None => self.estimate(
+                expected_bearing,
+                target_radius,
+                facing.and_then(|i| self.facing.get(i)).map(|f| |k: usize| f[k]),
+                |k| self.neighbours[k],
+                |k| self.sensors[k].axis,
+            ),
+        }
+    }
+
+    /// [`RangeRing::estimate_relative`] with sensor `k`'s facing (`None`: compute it),
+    /// neighbours and axis as given.
+    #[inline(always)]
+    fn estimate(
+        &self,
+        expected_bearing: f64,
+        target_radius: f64,
+        facing: Option<impl Fn(usize) -> bool>,
+        neighbours_of: impl Fn(usize) -> [usize; 2],
+        axis_of: impl Fn(usize) -> Vec2,
+    ) -> Option<RelativeMeasurement> {
         // The first of the shortest returns in the half (`Iterator::min_by` of `total_cmp`,
         // as a loop: a later return replaces the one found only when strictly shorter).
-        // A reading's mount angle is its sensor's (RangeFinder::measure): where the bearing is
-        // one of `FACING_BEARINGS`, whether it faces the half was found once.
-        let facing = FACING_BEARINGS.iter().position(|b| b.to_bits() == expected_bearing.to_bits());
-        let facing = facing.and_then(|i| self.facing.get(i));
+        // A reading's mount angle is its sensor's (RangeFinder::measure).
         let mut found: Option<(usize, WallReturn)> = None;
         for (k, r) in self.readings.iter().enumerate() {
             if let Some(r) = *r
-                && facing.map_or_else(|| faces(r.mount_angle, expected_bearing), |f| f[k])
+                && facing.as_ref().map_or_else(|| faces(r.mount_angle, expected_bearing), |f| f(k))
                 && found.is_none_or(|(_, f)| r.range.total_cmp(&f.range).is_lt())
             {
                 found = Some((k, r));
             }
         }
         let (best, shortest) = found?;
-        let [before, after] = self.neighbours[best];
+        let [before, after] = neighbours_of(best);
         let neighbours = [best, before, after];
         let (mut sx, mut sy) = (0.0, 0.0);
         for (i, &k) in neighbours.iter().enumerate() {
@@ -1220,7 +1306,7 @@ impl RangeRing {
             }
             if let Some(r) = self.readings[k] {
                 // A reading's mount angle is its sensor's (RangeFinder::measure).
-                let axis = self.sensors[k].axis;
+                let axis = axis_of(k);
                 let w = 1.0 / r.range.max(1e-12).powi(2);
                 sx += w * axis.x;
                 sy += w * axis.y;
@@ -1492,6 +1578,55 @@ mod tests {
             let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip };
             let params = RangeParams { detect_robots: true, aperture, rays, ..RangeParams::ideal(range) };
             ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// A batched ring (centred, at most 8 single rays) reads, period after period, what
+        /// each of its sensors reads alone from the same generator, bit for bit: exact sensors
+        /// with a blind zone or not (whose returns the batch makes itself) and sensors with
+        /// each parameter that is not exact.
+        #[test]
+        fn batched_ring_readings_are_each_sensors_own(
+            raw in proptest::collection::vec((-8.0..8.0f64, -8.0..8.0f64, 0.05..2.0f64), 0..10),
+            phi in -PI..PI,
+            mounts in proptest::collection::vec(-PI..PI, 1..=8),
+            range in 0.5..12.0f64,
+            min_range in prop_oneof![Just(0.0), 0.0..3.0f64],
+            variant in 0usize..6,
+            with_wall in any::<bool>(),
+        ) {
+            let bodies: Vec<(Vec2, f64)> = raw.iter().map(|&(x, y, r)| (Vec2::new(x, y), r)).collect();
+            let wall = Wall::new(&WallShape::Polyline {
+                points: vec![Vec2::new(-9.0, -3.0), Vec2::new(2.0, 6.5), Vec2::new(9.0, -1.0), Vec2::new(0.0, -9.0)],
+                closed: true,
+            })
+            .unwrap();
+            let world = RayWorld { wall: with_wall.then_some(&wall), bodies: &bodies, skip: None };
+            let ideal = RangeParams { detect_robots: true, min_range: min_range.min(range), ..RangeParams::ideal(range) };
+            let params = [
+                ideal,
+                RangeParams { resolution: 0.01, ..ideal },
+                RangeParams { noise_abs: 0.1, ..ideal },
+                RangeParams { dropout: 0.5, ..ideal },
+                RangeParams { outlier: 0.5, ..ideal },
+                RangeParams { response: Response::KheperaIr, ..ideal },
+            ][variant];
+            let spec = RangeSpec { mounts: mounts.iter().copied().map(Mount::at_centre).collect(), params };
+            let mut ring = RangeRing::new(&spec, 3, 2);
+            prop_assert!(ring.batch.is_some());
+            let mut rngs: Vec<crate::rng::Rng> = (0..mounts.len()).map(|k| stream(3, 2, Device::Range(k as u16))).collect();
+            for period in 0..3 {
+                let pose = Pose::new(0.3 * f64::from(period), -0.2 * f64::from(period), phi + f64::from(period));
+                let readings = ring.measure(&world, pose).to_vec();
+                for (k, (sensor, rng)) in ring.sensors().iter().zip(&mut rngs).enumerate() {
+                    let alone = sensor.measure(&world, pose, rng);
+                    let bits = |r: Option<WallReturn>| r.map(|r| (r.mount_angle.to_bits(), r.range.to_bits()));
+                    prop_assert_eq!(bits(readings[k]), bits(alone), "period {}, mount {}", period, k);
+                }
+            }
         }
     }
 
