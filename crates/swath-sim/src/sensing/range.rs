@@ -53,6 +53,7 @@ use swath_core::servo::WallReturn;
 
 use crate::rng::{Device, Rng, stream};
 use crate::wall::{NearScratch, NearWall, Wall};
+use smallvec::SmallVec;
 
 /// Where a range sensor sits on the body and where it points.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -1034,7 +1035,10 @@ fn quantise(x: f64, step: f64) -> f64 {
 pub struct RangeRing {
     sensors: Vec<RangeFinder>,
     rngs: Vec<Rng>,
-    readings: Vec<Option<WallReturn>>,
+    /// Inline for up to [`BATCH`] sensors: written every period, they then lie with the ring
+    /// rather than in a line of memory of their own (W2 +4.5 to +5.4 % on one thread,
+    /// alternated runs; BENCHMARKS.md, tenth pass).
+    readings: SmallVec<[Option<WallReturn>; BATCH]>,
     /// Each sensor's two neighbours on the ring by wrapped mount angle (the one before, the
     /// one after; itself for a ring of one), for [`RangeRing::estimate_relative`]: fixed, so
     /// found once.
@@ -1098,7 +1102,7 @@ impl RangeRing {
         let facing = FACING_BEARINGS.map(|b| spec.mounts.iter().map(|m| faces(m.angle, b)).collect());
         let batch = Batch::of(&sensors, centred, &neighbours, &facing);
         RangeRing {
-            readings: vec![None; sensors.len()],
+            readings: smallvec::smallvec![None; sensors.len()],
             sensors,
             rngs,
             neighbours,
