@@ -1347,6 +1347,29 @@ mod tests {
         assert_eq!(sq.cast_ray(Vec2::new(-1e14, 0.5), 0.0, f64::INFINITY), Some(1e14));
     }
 
+    /// Rays that cross a segment, or pass it by, within 10⁻⁹ … 10⁻⁶ of its end 30 away (where
+    /// the side test of the nearby segments is closest to its margin): the nearby segments
+    /// decide those rays as the full cast does, bit for bit.
+    #[test]
+    fn rays_grazing_an_end_are_decided_as_the_full_cast() {
+        let mut decided = 0;
+        for k in 0..60 {
+            let angle = [0.3, 0.7, 1.1, 2.0, -2.5, -0.9][k % 6];
+            let delta = 1e-9 * 10f64.powf(f64::from(k as u32 / 6) / 3.0) * if k % 4 < 2 { 1.0 } else { -1.0 };
+            let (u, n) = (Vec2::from_angle(angle), Vec2::from_angle(angle + FRAC_PI_2));
+            // A V whose tip lies `delta` off the ray's line: the ray crosses its first side
+            // where `delta` > 0 and passes by otherwise.
+            let tip = u * 30.0 + n * delta;
+            let w = Wall::new(&WallShape::Polyline {
+                points: vec![tip - n, tip, tip - n + u * 0.5],
+                closed: false,
+            })
+            .unwrap();
+            decided += near_matches_cast_ray(&w, Vec2::ZERO, 40.0, &[angle], &[40.0]);
+        }
+        assert_eq!(decided, 60);
+    }
+
     /// Every ray of `angles` from `o`, with `ranges`, cast through `w.near(o, reach)` and
     /// through `cast_ray`: the same bits. Returns how many rays the nearby segments decided.
     fn near_matches_cast_ray(w: &Wall, o: Vec2, reach: f64, angles: &[f64], ranges: &[f64]) -> usize {
