@@ -1308,6 +1308,17 @@ pub(crate) mod tests {
         }
     }
 
+    /// The next point of a walk from `p` near and on the polyline `points`: for `kind` 0 a
+    /// vertex (by `stale`), for 1 the midpoint of its ends (equidistant from two segments of a
+    /// closed one), else `p` moved by `(dx, dy)`.
+    fn walk_on(points: &[Vec2], p: Vec2, (dx, dy, kind): (f64, f64, usize), stale: u32) -> Vec2 {
+        match kind {
+            0 => points[(stale as usize) % points.len()],
+            1 => (points[0] + points[points.len() - 1]) * 0.5,
+            _ => p + Vec2::new(dx, dy),
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -1325,13 +1336,8 @@ pub(crate) mod tests {
             let Some(points) = polyline(&raw, closed) else { return Ok(()) };
             let chain = Chain::new(&points, closed);
             let (mut p, mut hint) = (Vec2::new(start.0, start.1), None);
-            for (dx, dy, kind) in walk {
-                p = match kind {
-                    // A vertex, or the midpoint of a segment: equidistant from two segments.
-                    0 => points[(stale as usize) % points.len()],
-                    1 => (points[0] + points[points.len() - 1]) * 0.5,
-                    _ => p + Vec2::new(dx, dy),
-                };
+            for step in walk {
+                p = walk_on(&points, p, step, stale);
                 let (want, want_segment) = chain.closest_point_and_segment(p);
                 // The bounded search alone, without the fallback, from any segment's bound.
                 for i in [hint, Some(stale % chain.polyline.num_segments() as u32), Some(want_segment)] {
@@ -1370,12 +1376,8 @@ pub(crate) mod tests {
             let chain = Chain::new(&points, closed);
             let other = Chain::new(&points, closed);
             let (mut p, mut kept, mut near) = (Vec2::new(start.0, start.1), KeptNear::default(), NearList::default());
-            for (k, (dx, dy, kind)) in walk.into_iter().enumerate() {
-                p = match kind {
-                    0 => points[(stale as usize) % points.len()],
-                    1 => (points[0] + points[points.len() - 1]) * 0.5,
-                    _ => p + Vec2::new(dx, dy),
-                };
+            for (k, step) in walk.into_iter().enumerate() {
+                p = walk_on(&points, p, step, stale);
                 if k % 3 == 0 {
                     chain.segments_near_kept(p, half_width, &mut kept, &mut near);
                 }
