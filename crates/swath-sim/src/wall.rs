@@ -669,8 +669,9 @@ impl Wall {
 
     /// [`Wall::distance_from`] helped by `scratch`, the storage of a ring's [`Wall::near`]
     /// queries from near `p`: on a polyline, when the segments it kept surely hold the closest
-    /// one, the distance is found among them (a few dozen, just read) instead of by the BVH's
-    /// search; the same bits either way, and `hint` updated alike.
+    /// one, the distance is the least among them (a few dozen, just read), which is the least
+    /// over the whole chain that the BVH's search finds: the same bits either way. `hint` then
+    /// names the first kept segment at that distance.
     pub fn distance_near(&self, p: Vec2, scratch: &NearScratch, hint: &mut NearestHint) -> f64 {
         if let Geometry::Chain(c) = &self.geometry
             && let Some((q, i)) = c.closest_point_kept(p, &scratch.kept, hint.segment)
