@@ -262,16 +262,32 @@ impl NearList {
         corners.iter().all(|&c| dir.dot(c) < -behind)
     }
 
-    /// Each block with its run of the segments, in order (the blocks cover the segments; a
-    /// block longer than what is left ends the walk).
+    /// Each block with its run of the segments, in order ([`runs`]).
     fn blocks(&self) -> impl Iterator<Item = (&NearBlock, &[NearSegment])> {
-        let mut rest = &self.segments[..];
-        self.blocks.iter().map_while(move |block| {
-            let (segments, after) = rest.split_at_checked(block.len as usize)?;
-            rest = after;
-            Some((block, segments))
-        })
+        runs(&self.blocks, |b| b.len, &self.segments)
     }
+}
+
+impl KeptNear {
+    /// Each block with its run of the segments, in order ([`runs`]).
+    fn blocks(&self) -> impl Iterator<Item = (&KeptBlock, &[KeptSegment])> {
+        runs(&self.blocks, |b| b.len, &self.segments)
+    }
+}
+
+/// Each of `blocks` with its run of `segments`, the next `len` of them, in order (a list's
+/// blocks cover its segments; a block longer than what is left ends the walk).
+fn runs<'a, B, S>(
+    blocks: &'a [B],
+    len: impl Fn(&B) -> u32,
+    segments: &'a [S],
+) -> impl Iterator<Item = (&'a B, &'a [S])> {
+    let mut rest = segments;
+    blocks.iter().map_while(move |block| {
+        let (run, after) = rest.split_at_checked(len(block) as usize)?;
+        rest = after;
+        Some((block, run))
+    })
 }
 
 /// A distance from a ray's line beyond which, when both ends of a segment of a list lie on one
@@ -1026,20 +1042,13 @@ impl Chain {
         if !(m > 0.0 && p.is_finite()) {
             return None;
         }
-        let distance = |a: Vec2, b: Vec2| {
-            let q = project_on_segment(a, b, p);
-            ((q - p).norm(), q)
-        };
         let mut best = hint.filter(|&i| (i as usize) < self.polyline.num_segments()).map(|i| {
             let (a, b) = self.segment(i);
-            let (d, q) = distance(a, b);
-            (d, q, i)
+            let q = project_on_segment(a, b, p);
+            ((q - p).norm(), q, i)
         });
         let slack = 1e-9 * self.scale;
-        let mut rest = kept.segments.as_slice();
-        for block in &kept.blocks {
-            let (segments, after) = rest.split_at(rest.len().min(block.len as usize));
-            rest = after;
+        for (block, segments) in kept.blocks() {
             if let Some((d, _, _)) = best {
                 let far = d * (1.0 + 1e-9) + slack + block.cell_radius;
                 let c = block.cell_centre - p;
