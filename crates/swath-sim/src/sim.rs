@@ -1519,6 +1519,54 @@ mod tests {
                 );
             }
         }
+
+        /// Where `wall_out_of_reach` lets a ring skip its wall casts, no cast within the reach
+        /// hits the wall and the exact distance clears the reach: robots walking straight at
+        /// a point near the wall from afar (the bound from an old anchor is what gets tested as
+        /// they close in), on a polyline with a notch, a sine and a circle.
+        #[test]
+        fn skipped_wall_casts_would_all_have_missed(
+            shape in 0usize..3,
+            start in (-60.0f64..60.0, -60.0f64..60.0),
+            target in (-20.0f64..35.0, -10.0f64..25.0),
+            step in proptest::sample::select(vec![0.004, 0.05, 0.3, 1.5]),
+            reach in 0.5f64..15.0,
+        ) {
+            let shape = match shape {
+                0 => crate::wall::WallShape::Polyline {
+                    points: [(0.0, 0.0), (30.0, 0.0), (30.0, 20.0), (15.0, 8.0), (0.0, 20.0)]
+                        .map(|(x, y)| Vec2::new(x, y))
+                        .to_vec(),
+                    closed: true,
+                },
+                1 => crate::wall::WallShape::Sine {
+                    offset: 5.0,
+                    amplitude: 3.0,
+                    frequency: 0.5,
+                    x_range: (-30.0, 30.0),
+                },
+                _ => crate::wall::WallShape::Circle { center: Vec2::new(5.0, 5.0), radius: 12.0 },
+            };
+            let wall = Wall::new(&shape).unwrap();
+            let margin = ray_margin(&wall);
+            let (start, target) = (Vec2::new(start.0, start.1), Vec2::new(target.0, target.1));
+            let toward = target - start;
+            let Some(unit) = (toward.norm() > 0.0).then(|| toward * (1.0 / toward.norm())) else {
+                return Ok(());
+            };
+            let mut anchor = None;
+            for k in 0..400 {
+                let p = start + unit * (step * f64::from(k));
+                if !wall_out_of_reach(&mut anchor, &wall, p, reach, margin) {
+                    continue;
+                }
+                prop_assert!(wall.distance(p) > reach, "{p:?}: distance {} ≤ reach {reach}", wall.distance(p));
+                for j in 0..64 {
+                    let angle = core::f64::consts::TAU * f64::from(j) / 64.0;
+                    prop_assert_eq!(wall.cast_ray(p, angle, reach), None, "{:?} at angle {}", p, angle);
+                }
+            }
+        }
     }
 
     /// The move's finiteness test sees only the next pose: it fails exactly where the command
