@@ -295,8 +295,9 @@ fn root(n0: f64, r0m1: f64, z1: f64, g: f64) -> f64 {
     root_and_evaluations(n0, r0m1, z1, g, None).0
 }
 
-/// [`root`] and the number of evaluations of `G` it took, the search started from `start`
-/// where it lies strictly inside the bracket (else from its lower bound, as `root`).
+/// The root of `root` (a test-only wrapper of this) and the number of evaluations of `G` it
+/// took, the search started from `start` where it lies strictly inside the bracket (else from
+/// its lower bound, as `root`).
 ///
 /// From any start the iteration is the same safeguarded one: a start above the root makes the
 /// upper bound and a Newton step below it, and from there Newton climbs as before. Started
@@ -349,7 +350,8 @@ fn root_and_evaluations(n0: f64, r0m1: f64, z1: f64, g: f64, start: Option<f64>)
     (u, 200)
 }
 
-/// A Newton step of at most this fraction of `u` (8 ulps) ends [`root`].
+/// A Newton step of at most this fraction of `u` (8 ulps) ends the root's search
+/// ([`root_and_evaluations`]).
 const SETTLED: f64 = 8.0 * f64::EPSILON;
 
 #[cfg(test)]
