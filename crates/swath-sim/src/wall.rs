@@ -313,6 +313,47 @@ impl NearWall<'_> {
         self.wall.cast_ray_toward(origin, dir, max_range)
     }
 
+    /// [`NearWall::cast_ray_toward`] of each ray `k < N` whose bit is set in `valid`, along
+    /// `(xs[k], ys[k])` within `max_range[k]`, from `origin`: entry `k`, the same bits (`None`
+    /// for the others). From a polyline patch's centre, what `cast_ray_toward` asks of each ray
+    /// is asked once for all (the patch, its centre), and the rays' test against the box of the
+    /// patch's ends is made two at a time ([`NearList::surely_missed`]); a ring's rays are
+    /// cast so.
+    #[inline(always)]
+    pub fn cast_rays_toward<const N: usize>(
+        &self,
+        origin: Vec2,
+        xs: &[f64; N],
+        ys: &[f64; N],
+        max_range: &[f64; N],
+        valid: u32,
+    ) -> [Option<f64>; N] {
+        let mut out = [None; N];
+        let rays = (0..N).filter(|&k| valid >> k & 1 != 0);
+        // `cast_ray_toward` tries the ellipse first: where there is one, ray by ray.
+        let Some(p) = self.patch.filter(|p| self.conic.is_none() && origin == p.centre) else {
+            for k in rays {
+                out[k] = self.cast_ray_toward(origin, Vec2::new(xs[k], ys[k]), max_range[k]);
+            }
+            return out;
+        };
+        let missed = p.near.surely_missed_rays(xs, ys);
+        for k in rays {
+            let (dir, range) = (Vec2::new(xs[k], ys[k]), max_range[k]);
+            if castable(dir, range) && range <= p.max_range {
+                if missed >> k & 1 != 0 {
+                    continue;
+                }
+                if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, range) {
+                    out[k] = answer;
+                    continue;
+                }
+            }
+            out[k] = self.wall.cast_ray_toward(origin, dir, range);
+        }
+        out
+    }
+
     /// The wall.
     pub fn wall(&self) -> &Wall {
         self.wall
@@ -1388,6 +1429,22 @@ mod tests {
                 {
                     decided += 1;
                 }
+            }
+        }
+        // The same rays eight at a time, the ranges mixed among them, every third left out.
+        let rays: Vec<(Vec2, f64)> =
+            angles.iter().flat_map(|&a| ranges.iter().map(move |&r| (Vec2::from_angle(a), r))).collect();
+        for chunk in rays.chunks(8) {
+            let (mut xs, mut ys, mut rs) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+            for (k, &(d, r)) in chunk.iter().enumerate() {
+                (xs[k], ys[k], rs[k]) = (d.x, d.y, r);
+            }
+            let valid = ((1u32 << chunk.len()) - 1) & !0b0100_1001;
+            let got = near.cast_rays_toward(o, &xs, &ys, &rs, valid);
+            for (k, got) in got.iter().enumerate() {
+                let want =
+                    (valid >> k & 1 != 0).then(|| w.cast_ray_toward(o, Vec2::new(xs[k], ys[k]), rs[k]));
+                assert_eq!(got.map(f64::to_bits), want.flatten().map(f64::to_bits), "{o:?} ray {k}");
             }
         }
         decided

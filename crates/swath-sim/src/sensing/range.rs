@@ -294,9 +294,7 @@ fn nearest_hits(
         rays.valid = batch.all;
     }
     if let Some(wall) = &prepared.wall {
-        for k in bits(rays.valid) {
-            best[k] = wall.cast_ray_toward(origin, Vec2::new(rays.xs[k], rays.ys[k]), batch.max_range[k]);
-        }
+        best = wall.cast_rays_toward(origin, &rays.xs, &rays.ys, &batch.max_range, rays.valid);
     }
     let Some(discs) = prepared.discs else { return best };
     let max_radius = prepared.max_disc_radius;
