@@ -39,7 +39,7 @@ use serde::Serialize;
 use swath_core::math::Vec2;
 
 use crate::crowd::{Crowd, CrowdError};
-use crate::record::{CsvRecorder, RunOptions};
+use crate::record::{CsvRecorder, RunOptions, write_dir_atomic};
 use crate::scenario::{Scenario, ScenarioError, load, load_text};
 use crate::sim::{Observer, SimError, Simulation};
 
@@ -86,6 +86,23 @@ pub enum BenchError {
         /// The cause.
         source: std::io::Error,
     },
+    /// The recording's folder exists and is not a previous recording (a file, or a folder
+    /// with files but no `trajectory.csv`): it is left as it is ([`run_recording`]).
+    #[error(
+        "{0}: exists and is not a bench recording (no trajectory.csv); choose another --record or remove it"
+    )]
+    NotARecording(PathBuf),
+}
+
+impl BenchError {
+    /// Whether the error is the caller's choice of size or folder (not a failure of the
+    /// measurement itself).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            BenchError::BadSize { .. } | BenchError::NoRecording { .. } | BenchError::NotARecording(_)
+        )
+    }
 }
 
 /// One of the workloads.
@@ -313,10 +330,15 @@ initial_offsets = [[0.3, -0.2, 0.1]]
     Ok(load_text(&text, &[NO_COVERAGE.to_owned()], None)?.0)
 }
 
-/// [`run`] of W2, recording every 100th step into the folder `dir` (created if missing):
-/// `trajectory.csv`, `errors.csv`, `frames.csv` and `events.csv` of every robot of the crowd,
-/// robots numbered through the world (see [`crate::crowd`]). The recording is inside the
-/// measured time. Other workloads do not record ([`BenchError::NoRecording`]).
+/// [`run`] of W2, recording every 100th step into the folder `dir`: `trajectory.csv`,
+/// `errors.csv`, `frames.csv` and `events.csv` of every robot of the crowd, robots numbered
+/// through the world (see [`crate::crowd`]). The recording is inside the measured time. Other
+/// workloads do not record ([`BenchError::NoRecording`]).
+///
+/// The files are written into a hidden sibling folder and renamed to `dir` once complete, so
+/// a failed run leaves `dir` as it was. An existing `dir` is replaced only if it is empty or
+/// holds a previous recording (a `trajectory.csv`); else [`BenchError::NotARecording`], before
+/// anything runs.
 pub fn run_recording(
     workload: Workload,
     size: Size,
@@ -329,7 +351,18 @@ pub fn run_recording(
     if size.steps == 0 || size.count == 0 || size.count > W2_MAX_FORMATIONS {
         return run(workload, size, threads);
     }
-    w2(size, threads, Some(dir))
+    if dir.exists() {
+        let empty =
+            dir.read_dir().map_err(|_| BenchError::NotARecording(dir.to_path_buf()))?.next().is_none();
+        if !(empty || dir.join("trajectory.csv").is_file()) {
+            return Err(BenchError::NotARecording(dir.to_path_buf()));
+        }
+    }
+    write_dir_atomic(
+        dir,
+        |path, source| BenchError::Io { path, source },
+        |partial| w2(size, threads, Some(partial)),
+    )
 }
 
 /// W2's crowd: formations `0..count` of [`w2_formation`] (at most [`W2_MAX_FORMATIONS`]) in
@@ -509,7 +542,6 @@ fn w2(size: Size, threads: usize, record: Option<&Path>) -> Result<Figure, Bench
     };
     let mut recorder = match record {
         Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(io(dir))?;
             let every = crowd.scenario(0).map_or(1, |s| s.record_every);
             Some(CsvRecorder::create(dir, every, RunOptions::default()).map_err(io(dir))?)
         }

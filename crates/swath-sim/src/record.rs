@@ -227,28 +227,46 @@ pub fn run_to_dir_with(
     out: &Path,
     options: RunOptions,
 ) -> Result<RunOutput, RunError> {
-    let io_err = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| RunError::Io { path, source }
-    };
     if out.exists() && !out.join("scenario.toml").is_file() {
         return Err(RunError::NotARunFolder(out.to_path_buf()));
     }
+    let (metrics, timing) = write_dir_atomic(
+        out,
+        |path, source| RunError::Io { path, source },
+        |partial| write_run(scenario, scenario_toml, partial, options),
+    )?;
+    Ok(RunOutput { dir: out.to_path_buf(), metrics, timing })
+}
+
+/// Runs `write` into a fresh hidden sibling folder of `out` (`.<name>.partial-<pid>`, its
+/// parent folders created) and, where it succeeds, renames that folder to `out`, replacing
+/// what was there; where anything fails, the partial folder is removed and `out` is left as it
+/// was. `io_err` makes the error of a failed folder operation on a path.
+pub fn write_dir_atomic<T, E>(
+    out: &Path,
+    io_err: impl Fn(PathBuf, io::Error) -> E,
+    write: impl FnOnce(&Path) -> Result<T, E>,
+) -> Result<T, E> {
+    let on = |path: &Path| {
+        let path = path.to_path_buf();
+        let io_err = &io_err;
+        move |source| io_err(path, source)
+    };
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    fs::create_dir_all(&parent).map_err(io_err(&parent))?;
+    fs::create_dir_all(&parent).map_err(on(&parent))?;
     let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
     let partial = parent.join(format!(".{name}.partial-{}", std::process::id()));
     let _ = fs::remove_dir_all(&partial);
-    fs::create_dir(&partial).map_err(io_err(&partial))?;
-    let result = write_run(scenario, scenario_toml, &partial, options).and_then(|(metrics, timing)| {
+    fs::create_dir(&partial).map_err(on(&partial))?;
+    let result = write(&partial).and_then(|value| {
         if out.exists() {
-            fs::remove_dir_all(out).map_err(io_err(out))?;
+            fs::remove_dir_all(out).map_err(on(out))?;
         }
-        fs::rename(&partial, out).map_err(io_err(out))?;
-        Ok(RunOutput { dir: out.to_path_buf(), metrics, timing })
+        fs::rename(&partial, out).map_err(on(out))?;
+        Ok(value)
     });
     if result.is_err() {
         let _ = fs::remove_dir_all(&partial);

@@ -21,7 +21,7 @@ pub struct BenchArgs {
     #[arg(long, conflicts_with = "quick", value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
     steps: Option<u64>,
     /// Simulations of W2 (formations of its crowd, at most 100), W3 (chains) and W4 (runs).
-    #[arg(long, conflicts_with = "quick", value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, conflicts_with = "quick", value_parser = clap::value_parser!(u32).range(1..=100_000))]
     count: Option<u32>,
     /// Tiny sizes, for a smoke test: the figures mean little.
     #[arg(long)]
@@ -39,6 +39,25 @@ pub struct BenchArgs {
     out: PathBuf,
 }
 
+/// A flag of `swath bench` that cannot be run as given (exit code 2, like clap's own).
+#[derive(Debug)]
+pub struct BadFlag(String);
+
+impl std::fmt::Display for BadFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadFlag {}
+
+/// Returns early with a [`BadFlag`] of the formatted message.
+macro_rules! bad_flag {
+    ($($message:tt)*) => {
+        return Err(BadFlag(format!($($message)*)).into())
+    };
+}
+
 /// Runs `swath bench`.
 pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let workloads = if args.workload.eq_ignore_ascii_case("all") {
@@ -46,15 +65,31 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     } else {
         match Workload::from_name(&args.workload) {
             Some(w) => vec![w],
-            None => bail!("--workload {}: must be W1, W2, W3, W4 or all", args.workload),
+            None => bad_flag!("--workload {}: must be W1, W2, W3, W4 or all", args.workload),
         }
     };
     if args.record.is_some() && workloads != [Workload::W2] {
-        bail!("--record: only W2 records (every 100th step); add --workload W2");
+        bad_flag!("--record: only W2 records (every 100th step); add --workload W2");
     }
     if args.record.is_some() && args.repeat > 1 {
-        bail!("--record runs W2 once (its memory figure): leave out --repeat");
+        bad_flag!("--record runs W2 once (its memory figure): leave out --repeat");
     }
+    if let Some(count) = args.count.filter(|&c| c as usize > bench::W2_MAX_FORMATIONS)
+        && workloads.contains(&Workload::W2)
+    {
+        bad_flag!(
+            "--count {count}: W2 takes 1..={} formations (its wall has room for no more); \
+             measure W3 and W4 apart (--workload W3) for larger counts",
+            bench::W2_MAX_FORMATIONS
+        );
+    }
+    if let Some(dir) = &args.record
+        && dir.exists()
+        && !dir.is_dir()
+    {
+        bad_flag!("--record {}: is a file, not a folder", dir.display());
+    }
+    check_out(&args.out)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     writeln!(out, "swath bench on {cores} cores ({})", cpu_model().unwrap_or_else(|| "unknown CPU".into()))?;
     let mut figures = Vec::new();
@@ -104,9 +139,18 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(out, "peak resident memory of the whole bench process (VmHWM): {peak_text}")?;
     let report = json!({
         "swath_version": env!("CARGO_PKG_VERSION"),
+        "unix_time": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
         "cores": cores,
         "cpu": cpu_model(),
         "quick": args.quick,
+        "flags": {
+            "workload": args.workload,
+            "threads": args.threads,
+            "steps": args.steps,
+            "count": args.count,
+            "repeat": args.repeat,
+            "record": args.record.as_ref().map(|d| d.display().to_string()),
+        },
         "peak_resident_bytes": peak,
         "peak_resident": peak_text,
         "figures": figures.iter().map(|f| repeated_json(f, cores)).collect::<Result<Vec<_>, _>>()?,
@@ -183,6 +227,23 @@ fn figure_json(f: &Figure, cores: usize) -> serde_json::Result<Value> {
         map.insert("digest".into(), format!("{:016x}", f.digest).into());
     }
     Ok(v)
+}
+
+/// Refuses an `--out` that cannot be written, before anything is measured: a folder, or a
+/// file in a folder that does not exist.
+fn check_out(path: &Path) -> Result<(), BadFlag> {
+    if path.is_dir() {
+        return Err(BadFlag(format!(
+            "--out {}: is a folder; give a file name such as bench.json",
+            path.display()
+        )));
+    }
+    match path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        Some(parent) if !parent.is_dir() => {
+            Err(BadFlag(format!("--out {}: the folder {} does not exist", path.display(), parent.display())))
+        }
+        _ => Ok(()),
+    }
 }
 
 /// `model name` of /proc/cpuinfo (Linux).

@@ -139,6 +139,8 @@ fn main() -> ExitCode {
             eprintln!("error: {}", one_line(&err));
             let bad_input = err.chain().any(|e| {
                 e.downcast_ref::<ScenarioError>().is_some()
+                    || e.downcast_ref::<bench_cmd::BadFlag>().is_some()
+                    || e.downcast_ref::<swath_sim::bench::BenchError>().is_some_and(|e| e.is_bad_input())
                     || e.downcast_ref::<swath_sweep::SweepError>()
                         .is_some_and(swath_sweep::SweepError::is_bad_input)
                     || e.downcast_ref::<ViewError>().is_some_and(ViewError::is_bad_input)

@@ -70,11 +70,55 @@ fn bad_flags_are_bad_input() {
         &["bench", "--threads", "0"],
         &["bench", "--quick", "--steps", "5"],
         &["bench", "--repeat", "0"],
+        &["bench", "--workload", "W3", "--count", "4294967295"],
+        &["bench", "--workload", "W2", "--count", "101"],
+        &["bench", "--count", "500", "--steps", "3"],
+        &["bench", "--workload", "W3", "--quick", "--record", "rec"],
+        &["bench", "--workload", "W1", "--quick", "--out", "missing/bench.json"],
     ] {
         let out = swath(dir.path(), args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let message = String::from_utf8_lossy(&out.stderr);
+        // clap's own errors add a usage hint after the line; swath's are one line.
+        assert!(message.starts_with("error: "), "{args:?}: {message}");
+        assert!(message.contains("--"), "{args:?}: the flag is named: {message}");
     }
     assert!(std::fs::read_dir(dir.path()).unwrap().next().is_none(), "nothing written");
+}
+
+/// `--record` refuses a file and a folder that is not a recording (both left as they were),
+/// and replaces a previous recording through a partial folder, none of which stays behind.
+#[test]
+fn recordings_replace_only_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("afile"), "keep").unwrap();
+    std::fs::create_dir(dir.path().join("precious")).unwrap();
+    std::fs::write(dir.path().join("precious/notes.txt"), "keep").unwrap();
+    for (target, named) in [("afile", "is a file"), ("precious", "is not a bench recording")] {
+        let out = swath(dir.path(), &["bench", "--workload", "W2", "--quick", "--record", target]);
+        assert_eq!(out.status.code(), Some(2), "{target}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(named), "{target}");
+    }
+    assert_eq!(std::fs::read_to_string(dir.path().join("afile")).unwrap(), "keep");
+    assert_eq!(std::fs::read_to_string(dir.path().join("precious/notes.txt")).unwrap(), "keep");
+    let out = swath(dir.path(), &["bench", "--workload", "W2", "--quick", "--out", "precious"]);
+    assert_eq!(out.status.code(), Some(2), "--out a folder");
+    for _ in 0..2 {
+        let out = swath(dir.path(), &["bench", "--workload", "W2", "--quick", "--record", "rec"]);
+        assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let mut files: Vec<String> = std::fs::read_dir(dir.path().join("rec"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["errors.csv", "events.csv", "frames.csv", "trajectory.csv"]);
+    let mut top: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    top.sort();
+    assert_eq!(top, ["afile", "bench.json", "precious", "rec"], "no partial folder left");
 }
 
 /// Issue 5: the same results whatever the thread count, as a user sees them: every workload at
