@@ -239,9 +239,25 @@ def run(steps):
     return max_wall_err, max_err, min_wall, switches
 
 
+def count(low, high):
+    """An argparse type: an integer in low..=high, or a one-line error naming the range."""
+
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer in {low}..={high}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is not in {low}..={high}")
+        return value
+
+    return parse
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--steps", type=int, default=15000)
+    # Beyond the settling time, or no error is measured.
+    ap.add_argument("--steps", type=count(int(SETTLE / DT) + 1, 10**8), default=15000)
     args = ap.parse_args()
     start = time.perf_counter()
     wall_err, err, min_wall, switches = run(args.steps)
@@ -249,7 +265,7 @@ def main():
     robot_steps = 3 * args.steps
     print(f"W1 numpy: 3 robots x {args.steps} steps in {seconds:.3f} s: {robot_steps / seconds:.3e} robot-steps/s")
     print(f"  leader max |wall error| after {SETTLE} s: {wall_err:.3e}; frame switches {switches}; min wall distance {min_wall:.3f}")
-    print(f"  followers max |d_err|, |beta_err|, |gamma| after {SETTLE} s: {err.max(0)}")
+    print(f"  followers max |d_err|, |beta_err|, |gamma| after {SETTLE} s: {[float(e) for e in err.max(0)]}")
 
 
 if __name__ == "__main__":

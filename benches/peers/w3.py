@@ -76,10 +76,25 @@ def run(chains, steps):
     return max_err, (x[0, 0], y[0, 0], phi[0, 0]), (x[0, -1], y[0, -1], phi[0, -1])
 
 
+def count(low, high):
+    """An argparse type: an integer in low..=high, or a one-line error naming the range."""
+
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer in {low}..={high}")
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{value} is not in {low}..={high}")
+        return value
+
+    return parse
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--chains", type=int, default=1000)
-    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--chains", type=count(1, 10**6), default=1000)
+    ap.add_argument("--steps", type=count(1, 10**8), default=1000)
     args = ap.parse_args()
     start = time.perf_counter()
     err, lead, last = run(args.chains, args.steps)
@@ -89,8 +104,8 @@ def main():
         f"W3 numpy: {args.chains} chains x {ROBOTS} robots x {args.steps} steps in {seconds:.3f} s: "
         f"{robot_steps / seconds:.3e} robot-steps/s"
     )
-    print(f"  max |d_err|, |beta_err|, |gamma| over the second half: {err}")
-    print(f"  chain 0 final poses: leader {lead}, robot {ROBOTS} {last}")
+    print(f"  max |d_err|, |beta_err|, |gamma| over the second half: {[float(e) for e in err]}")
+    print(f"  chain 0 final poses: leader {[float(c) for c in lead]}, robot {ROBOTS} {[float(c) for c in last]}")
 
 
 if __name__ == "__main__":
