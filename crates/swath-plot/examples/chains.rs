@@ -42,8 +42,28 @@ impl Case {
     }
 }
 
+const USAGE: &str = "usage: cargo run --release -p swath-plot --example chains -- [STEM]\n\
+    writes STEM.csv, STEM-errors.svg/.png and STEM-turn.svg/.png (default STEM: docs/chains)";
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let stem = std::env::args().nth(1).unwrap_or_else(|| "docs/chains".to_owned());
+    if stem == "-h" || stem == "--help" {
+        println!("{USAGE}");
+        return Ok(());
+    }
+    // A flag, or a folder that is not there: refused before the minute of runs.
+    let folder = std::path::Path::new(&stem).parent().filter(|p| !p.as_os_str().is_empty());
+    let problem = if std::env::args().count() > 2 {
+        Some("one output stem expected".to_owned())
+    } else if stem.starts_with('-') || folder.is_some_and(|f| !f.is_dir()) {
+        Some(format!("{stem}: not an output stem in an existing folder"))
+    } else {
+        None
+    };
+    if let Some(problem) = problem {
+        eprintln!("error: {problem}\n{USAGE}");
+        std::process::exit(2);
+    }
     plotters::style::register_font(
         "sans-serif",
         FontStyle::Normal,
@@ -102,16 +122,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )?;
         }
     }
-    std::fs::write(format!("{stem}.csv"), csv)?;
+    write_atomic(&format!("{stem}.csv"), csv.as_bytes())?;
 
     report(&cases);
     let errors = format!("{stem}-errors");
-    errors_figure(SVGBackend::new(&format!("{errors}.svg"), ERRORS_SIZE).into_drawing_area(), &cases)?;
+    write_svg(&format!("{errors}.svg"), ERRORS_SIZE, |root| errors_figure(root, &cases))?;
     write_png(&format!("{errors}.png"), ERRORS_SIZE, |root| errors_figure(root, &cases))?;
     let turn = format!("{stem}-turn");
-    turn_figure(SVGBackend::new(&format!("{turn}.svg"), (1100, 800)).into_drawing_area(), &cases)?;
+    write_svg(&format!("{turn}.svg"), (1100, 800), |root| turn_figure(root, &cases))?;
     write_png(&format!("{turn}.png"), (1100, 800), |root| turn_figure(root, &cases))?;
     Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary name ([`swath_sim::record::write_atomic`]).
+fn write_atomic(path: &str, bytes: &[u8]) -> Result<(), Box<dyn std::error::Error>> {
+    swath_sim::record::write_atomic(std::path::Path::new(path), bytes)
+        .map_err(|e| format!("{path}: {e}").into())
+}
+
+/// Draws into an SVG text and writes it.
+fn write_svg(
+    path: &str,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut svg = String::new();
+    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+    write_atomic(path, svg.as_bytes())
 }
 
 /// Draws into an RGB buffer and writes it as a PNG.
@@ -122,11 +159,12 @@ fn write_png(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let mut buffer = vec![0u8; (w * h * 3) as usize];
     draw(BitMapBackend::with_buffer(&mut buffer, (w, h)).into_drawing_area())?;
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(std::fs::File::create(path)?), w, h);
+    let mut png = Vec::new();
+    let mut encoder = png::Encoder::new(&mut png, w, h);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     encoder.write_header()?.write_image_data(&buffer)?;
-    Ok(())
+    write_atomic(path, &png)
 }
 
 /// The numbers `docs/chains.md` quotes.
