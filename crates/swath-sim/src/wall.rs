@@ -316,9 +316,7 @@ impl NearWall<'_> {
     /// [`NearWall::cast_ray_toward`] of each ray `k < N` whose bit is set in `valid`, along
     /// `(xs[k], ys[k])` within `max_range[k]`, from `origin`: entry `k`, the same bits (`None`
     /// for the others). From a polyline patch's centre, what `cast_ray_toward` asks of each ray
-    /// is asked once for all (the patch, its centre), and the rays' test against the box of the
-    /// patch's ends is made two at a time ([`NearList::surely_missed`]); a ring's rays are
-    /// cast so.
+    /// is asked once for all (the patch, its centre); a ring's rays are cast so.
     #[inline(always)]
     pub fn cast_rays_toward<const N: usize>(
         &self,
@@ -337,11 +335,10 @@ impl NearWall<'_> {
             }
             return out;
         };
-        let missed = p.near.surely_missed_rays(xs, ys);
         for k in rays {
             let (dir, range) = (Vec2::new(xs[k], ys[k]), max_range[k]);
             if castable(dir, range) && range <= p.max_range {
-                if missed >> k & 1 != 0 {
+                if p.near.surely_missed(dir) {
                     continue;
                 }
                 if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, range) {

@@ -262,59 +262,6 @@ impl NearList {
         corners.iter().all(|&c| dir.dot(c) < -behind)
     }
 
-    /// Bit `k` set for each ray `k < N` along `(xs[k], ys[k])` that [`NearList::surely_missed`]
-    /// rules out: the same tests, two rays a register where the compiler can (SSE2), in the
-    /// same operations and order, so the same bits.
-    #[inline(always)]
-    pub(super) fn surely_missed_rays<const N: usize>(&self, xs: &[f64; N], ys: &[f64; N]) -> u32 {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use core::arch::x86_64::{
-                __m128d, _mm_add_pd, _mm_and_pd, _mm_cmpgt_pd, _mm_cmplt_pd, _mm_movemask_pd, _mm_mul_pd,
-                _mm_or_pd, _mm_set_pd, _mm_set1_pd, _mm_sub_pd,
-            };
-            let mut mask = 0;
-            let pairs = N / 2;
-            // SAFETY: SSE2 is part of x86-64 itself, and these intrinsics touch no memory.
-            unsafe {
-                let beside = self.side_margin + self.ends_slack;
-                let (above, below) = (_mm_set1_pd(beside), _mm_set1_pd(-beside));
-                let behind = _mm_set1_pd(-(self.ends_behind + self.side_margin));
-                let corners = self.ends.map(|c| (_mm_set1_pd(c.x), _mm_set1_pd(c.y)));
-                for pair in 0..pairs {
-                    let k = 2 * pair;
-                    let (x, y) = (_mm_set_pd(xs[k + 1], xs[k]), _mm_set_pd(ys[k + 1], ys[k]));
-                    // `dir.cross(c)` and `dir.dot(c)` of each corner, as `Vec2` computes them.
-                    let cross =
-                        |(cx, cy): (__m128d, __m128d)| _mm_sub_pd(_mm_mul_pd(x, cy), _mm_mul_pd(y, cx));
-                    let dot = |(cx, cy): (__m128d, __m128d)| _mm_add_pd(_mm_mul_pd(x, cx), _mm_mul_pd(y, cy));
-                    // Lane by lane, whether all four tests hold.
-                    let all = |t: [__m128d; 4]| _mm_and_pd(_mm_and_pd(t[0], t[1]), _mm_and_pd(t[2], t[3]));
-                    let crosses = corners.map(cross);
-                    let left = all(crosses.map(|v| _mm_cmpgt_pd(v, above)));
-                    let right = all(crosses.map(|v| _mm_cmplt_pd(v, below)));
-                    let back = all(corners.map(dot).map(|v| _mm_cmplt_pd(v, behind)));
-                    mask |= (_mm_movemask_pd(_mm_or_pd(_mm_or_pd(left, right), back)) as u32) << k;
-                }
-            }
-            // An odd last ray alone.
-            for k in 2 * pairs..N {
-                mask |= u32::from(self.surely_missed(Vec2::new(xs[k], ys[k]))) << k;
-            }
-            mask
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            self.surely_missed_one_by_one(xs, ys)
-        }
-    }
-
-    /// [`NearList::surely_missed_rays`] one ray at a time: `surely_missed` itself.
-    #[cfg_attr(all(target_arch = "x86_64", not(test)), allow(dead_code))]
-    fn surely_missed_one_by_one<const N: usize>(&self, xs: &[f64; N], ys: &[f64; N]) -> u32 {
-        (0..N).fold(0, |mask, k| mask | u32::from(self.surely_missed(Vec2::new(xs[k], ys[k]))) << k)
-    }
-
     /// Each block with its run of the segments, in order ([`runs`]).
     fn blocks(&self) -> impl Iterator<Item = (&NearBlock, &[NearSegment])> {
         runs(&self.blocks, |b| b.len, &self.segments)
@@ -1364,18 +1311,9 @@ pub(crate) mod tests {
             let Some(points) = polyline(&raw, closed) else { return Ok(()) };
             let chain = Chain::new(&points, closed);
             let centre = if on_vertex { points[points.len() / 2] } else { Vec2::new(centre.0, centre.1) };
-            for &a in &angles {
+            for a in angles {
                 blocks_skip_only_skipped_segments(&chain, centre, Vec2::from_angle(a), range);
             }
-            // The list's test of the same rays, two at a time: its own answers (15 rays, so
-            // that the last goes alone; those beyond the angles drawn have no direction).
-            let mut near = NearList::default();
-            chain.segments_near(centre, chain.near_half_width(centre, range), &mut near);
-            let (mut xs, mut ys) = ([f64::NAN; 15], [0.0; 15]);
-            for (k, &a) in angles.iter().take(15).enumerate() {
-                (xs[k], ys[k]) = (Vec2::from_angle(a).x, Vec2::from_angle(a).y);
-            }
-            prop_assert_eq!(near.surely_missed_rays(&xs, &ys), near.surely_missed_one_by_one(&xs, &ys));
         }
     }
 
