@@ -335,10 +335,11 @@ impl NearWall<'_> {
             }
             return out;
         };
+        let ends = p.near.ends_box();
         for k in rays {
             let (dir, range) = (Vec2::new(xs[k], ys[k]), max_range[k]);
             if castable(dir, range) && range <= p.max_range {
-                if p.near.surely_missed(dir) {
+                if ends.surely_missed(dir) {
                     continue;
                 }
                 if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, range) {

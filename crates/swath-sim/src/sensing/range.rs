@@ -672,18 +672,21 @@ impl DiscFromOrigin {
         #[cfg(target_arch = "x86_64")]
         {
             use core::arch::x86_64::{
-                _mm_add_pd, _mm_cmpgt_pd, _mm_movemask_pd, _mm_mul_pd, _mm_set_pd, _mm_set1_pd,
+                _mm_add_pd, _mm_cmpgt_pd, _mm_loadu_pd, _mm_movemask_pd, _mm_mul_pd, _mm_set1_pd,
             };
             // Two rays a register (SSE2): the products and sum of `dot`, in its order and
             // rounding; `cmpgt` is the ordered `>` (false for a NaN).
             let mut mask = 0;
-            // SAFETY: SSE2 is part of x86-64 itself, and these intrinsics touch no memory.
+            // SAFETY: SSE2 is part of x86-64 itself; each load reads `xs[k..k + 2]` (or `ys`'s),
+            // within the arrays since `k + 1 < BATCH` (BATCH is even).
             unsafe {
                 let (wx, wy) = (_mm_set1_pd(self.w.x), _mm_set1_pd(self.w.y));
                 let wide = _mm_set1_pd(self.wide_above);
                 for k in (0..BATCH).step_by(2) {
-                    let xs = _mm_set_pd(rays.xs[k + 1], rays.xs[k]);
-                    let ys = _mm_set_pd(rays.ys[k + 1], rays.ys[k]);
+                    // One load a pair: left to `_mm_set_pd`, the compiler rebuilt the pairs
+                    // from scalars on every disc.
+                    let xs = _mm_loadu_pd(rays.xs[k..k + 2].as_ptr());
+                    let ys = _mm_loadu_pd(rays.ys[k..k + 2].as_ptr());
                     let dot = _mm_add_pd(_mm_mul_pd(wx, xs), _mm_mul_pd(wy, ys));
                     mask |= (_mm_movemask_pd(_mm_cmpgt_pd(dot, wide)) as u32) << k;
                 }

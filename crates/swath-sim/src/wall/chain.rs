@@ -143,6 +143,27 @@ impl NearSegment {
     }
 }
 
+/// The box of a [`NearList`]'s ends with its two allowances ([`NearList::ends_box`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct EndsBox {
+    corners: [Vec2; 4],
+    /// The side margin plus the ends' allowance, and the same behind the start.
+    beside: f64,
+    behind: f64,
+}
+
+impl EndsBox {
+    /// [`NearList::surely_missed`].
+    #[inline(always)]
+    pub(super) fn surely_missed(&self, dir: Vec2) -> bool {
+        let crosses = self.corners.map(|c| dir.cross(c));
+        if crosses.iter().all(|&s| s > self.beside) || crosses.iter().all(|&s| s < -self.beside) {
+            return true;
+        }
+        self.corners.iter().all(|&c| dir.dot(c) < -self.behind)
+    }
+}
+
 /// A block of a [`NearList`]: segments whose ends lie near a point, so that a ray passing
 /// far from it skips them whole ([`Chain::cast_ray_among`]).
 #[derive(Debug, Clone, Copy)]
@@ -252,14 +273,17 @@ impl NearList {
     /// `cast_ray_among` would find no hit.
     #[inline(always)]
     pub(super) fn surely_missed(&self, dir: Vec2) -> bool {
-        let corners = self.ends;
-        let beside = self.side_margin + self.ends_slack;
-        let crosses = corners.map(|c| dir.cross(c));
-        if crosses.iter().all(|&s| s > beside) || crosses.iter().all(|&s| s < -beside) {
-            return true;
+        self.ends_box().surely_missed(dir)
+    }
+
+    /// What [`NearList::surely_missed`] reads, taken out once for the rays of a ring.
+    #[inline(always)]
+    pub(super) fn ends_box(&self) -> EndsBox {
+        EndsBox {
+            corners: self.ends,
+            beside: self.side_margin + self.ends_slack,
+            behind: self.ends_behind + self.side_margin,
         }
-        let behind = self.ends_behind + self.side_margin;
-        corners.iter().all(|&c| dir.dot(c) < -behind)
     }
 
     /// Each block with its run of the segments, in order ([`runs`]).
