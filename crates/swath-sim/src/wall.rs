@@ -327,7 +327,7 @@ impl NearWall<'_> {
         valid: u32,
     ) -> [Option<f64>; N] {
         let mut out = [None; N];
-        let rays = (0..N).filter(|&k| valid >> k & 1 != 0);
+        let rays = set_bits::<N>(valid);
         // `cast_ray_toward` tries the ellipse first: where there is one, ray by ray.
         let Some(p) = self.patch.filter(|p| self.conic.is_none() && origin == p.centre) else {
             for k in rays {
@@ -356,6 +356,19 @@ impl NearWall<'_> {
     pub fn wall(&self) -> &Wall {
         self.wall
     }
+}
+
+/// The indices of the set bits of `mask` below `N` (at most 32), in increasing order.
+#[inline(always)]
+pub(crate) fn set_bits<const N: usize>(mask: u32) -> impl Iterator<Item = usize> {
+    let mut mask = if N >= 32 { mask } else { mask & ((1 << N) - 1) };
+    core::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            k
+        })
+    })
 }
 
 /// Whether a ray along `dir` within `max_range` can be cast: a finite direction and a range

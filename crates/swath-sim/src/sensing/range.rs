@@ -320,15 +320,8 @@ fn nearest_hits(
 
 /// The indices of the set bits of `mask` below [`BATCH`], in increasing order.
 #[inline(always)]
-fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
-    mask &= (1 << BATCH) - 1;
-    core::iter::from_fn(move || {
-        (mask != 0).then(|| {
-            let k = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            k
-        })
-    })
+fn bits(mask: u32) -> impl Iterator<Item = usize> {
+    crate::wall::set_bits::<BATCH>(mask)
 }
 
 /// A bound on `|w|²` (`w` = ray origin − a disc's centre, length unit squared) beyond which
