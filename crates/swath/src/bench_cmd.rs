@@ -27,9 +27,11 @@ pub struct BenchArgs {
     #[arg(long)]
     quick: bool,
     /// Runs of each figure, for a machine whose speed swings: the median run is printed and
-    /// written, with the range of all; every run must give the same digest.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    repeat: u32,
+    /// written, with the range of all; every run must give the same digest. Default: 21 for
+    /// W1 (a run of the paper case takes about 10 ms, so one alone measures a cold start and
+    /// any hiccup of the machine), 1 for the others.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: Option<u32>,
     /// W2 only: record every 100th step of the crowd into this folder (trajectory.csv,
     /// errors.csv, frames.csv, events.csv), inside the measured time: the memory figure.
     #[arg(long, value_name = "DIR")]
@@ -38,6 +40,9 @@ pub struct BenchArgs {
     #[arg(long, default_value = "bench.json")]
     out: PathBuf,
 }
+
+/// Runs of W1's figure unless `--repeat` says otherwise ([`BenchArgs::repeat`]).
+const W1_REPEAT: u32 = 21;
 
 /// A flag of `swath bench` that cannot be run as given (exit code 2, like clap's own).
 #[derive(Debug)]
@@ -71,7 +76,7 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     if args.record.is_some() && workloads != [Workload::W2] {
         bad_flag!("--record: only W2 records (every 100th step); add --workload W2");
     }
-    if args.record.is_some() && args.repeat > 1 {
+    if args.record.is_some() && args.repeat.is_some_and(|r| r > 1) {
         bad_flag!("--record runs W2 once (its memory figure): leave out --repeat");
     }
     if let Some(count) = args.count.filter(|&c| c as usize > bench::W2_MAX_FORMATIONS)
@@ -104,9 +109,10 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
         let mut threads: Vec<usize> =
             if w.is_parallel() { args.threads.iter().map(|&n| n as usize).collect() } else { vec![1] };
         threads.dedup();
+        let repeat = args.repeat.unwrap_or(if w == Workload::W1 { W1_REPEAT } else { 1 });
         for n in threads {
             let mut runs = Vec::new();
-            for _ in 0..args.repeat {
+            for _ in 0..repeat {
                 let figure = match &args.record {
                     Some(dir) => bench::run_recording(w, size, n, dir),
                     None => bench::run(w, size, n),
@@ -124,11 +130,11 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
             }
             let repeated = Repeated::of(runs);
             print_figure(out, &repeated.median, cores)?;
-            if args.repeat > 1 {
+            if repeat > 1 {
                 writeln!(
                     out,
-                    "    median of {} runs; range {:.3e}–{:.3e} robot-steps/s",
-                    args.repeat, repeated.slowest, repeated.fastest
+                    "    median of {repeat} runs; range {:.3e}–{:.3e} robot-steps/s",
+                    repeated.slowest, repeated.fastest
                 )?;
             }
             figures.push(repeated);
@@ -271,7 +277,7 @@ mod tests {
             steps: Some(2),
             count: Some(1),
             quick: false,
-            repeat: 1,
+            repeat: None,
             record: None,
             out,
         }
@@ -292,7 +298,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("swath-bench-repeat-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let out = dir.join("bench.json");
-        let args = BenchArgs { steps: Some(5), count: Some(2), repeat: 3, ..small("W3", out.clone()) };
+        let args = BenchArgs { steps: Some(5), count: Some(2), repeat: Some(3), ..small("W3", out.clone()) };
         let mut text = Vec::new();
         run(args, &mut text).unwrap();
         let text = String::from_utf8(text).unwrap();
@@ -307,7 +313,7 @@ mod tests {
             f["robot_steps_per_second_max"].as_f64().unwrap(),
         );
         assert!(lo <= mid && mid <= hi, "{lo} {mid} {hi}");
-        let args = BenchArgs { repeat: 2, record: Some(dir.join("rec")), ..small("W2", out.clone()) };
+        let args = BenchArgs { repeat: Some(2), record: Some(dir.join("rec")), ..small("W2", out.clone()) };
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record runs W2 once"), "{e:#}");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -55,6 +55,10 @@ fn quick_w1_writes_bench_json_with_positive_figures() {
     // paper-convex has 3 robots; --quick runs 200 steps.
     assert_eq!((f["robots"].as_u64(), f["steps"].as_u64()), (Some(3), Some(200)));
     assert_eq!(f["robot_steps"].as_u64(), Some(600));
+    // W1's figure is the median of 21 runs unless --repeat says otherwise.
+    assert_eq!(f["repeat"].as_u64(), Some(21), "{f}");
+    assert!(text.contains("median of 21 runs"), "{text}");
+    assert!(json["flags"]["repeat"].is_null(), "{json}");
     for key in ["robot_steps_per_second", "runs_per_second", "wall_seconds"] {
         assert!(f[key].as_f64().is_some_and(|x| x > 0.0 && x.is_finite()), "{key} = {}", f[key]);
     }
