@@ -255,7 +255,7 @@ fn nearest_disc_hit<'a>(
         // `DiscFromOrigin::wide_of`, taken first: it skips most of them), or hit beyond `best`
         // if at all. The three tests are pure, so their order changes only the work.
         if !d.wide_of(dir) && d.w_sq <= farther && !d.surely_missed_along(dir) {
-            if let Some(t) = d.cast(dir).filter(|t| *t <= max_range) {
+            if let Some(t) = d.cast_past_first_test(dir).filter(|t| *t <= max_range) {
                 best = Some(best.map_or(t, |b: f64| b.min(t)));
             }
             farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
@@ -308,7 +308,7 @@ fn nearest_hits(
             let dir = Vec2::new(rays.xs[k], rays.ys[k]);
             // `nearest_disc_hit`'s tests after `wide_of`, on this ray's state.
             if d.w_sq <= farther[k] && !d.surely_missed_along(dir) {
-                if let Some(t) = d.cast(dir).filter(|t| *t <= batch.max_range[k]) {
+                if let Some(t) = d.cast_past_first_test(dir).filter(|t| *t <= batch.max_range[k]) {
                     best[k] = Some(best[k].map_or(t, |b: f64| b.min(t)));
                 }
                 farther[k] = best[k].map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
@@ -720,10 +720,16 @@ impl DiscFromOrigin {
 
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
     fn cast(&self, dir: Vec2) -> Option<f64> {
-        let (w, radius) = (self.w, self.radius);
         if self.surely_missed_along(dir) {
             return None;
         }
+        self.cast_past_first_test(dir)
+    }
+
+    /// [`DiscFromOrigin::cast`] after its first test, for a ray that test has not ruled out
+    /// (`!self.surely_missed_along(dir)`, which the rings' loops have just found).
+    fn cast_past_first_test(&self, dir: Vec2) -> Option<f64> {
+        let (w, radius) = (self.w, self.radius);
         let n = w.norm();
         let c = (n - radius) * (n + radius);
         if c <= 0.0 {
