@@ -251,11 +251,11 @@ fn nearest_disc_hit<'a>(
 ) -> Option<f64> {
     let mut farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
     for d in discs {
-        // Skipped: missed by ray_disc's first test (most discs by its cheaper stand-in,
-        // `DiscFromOrigin::wide_of`, taken first: it skips most of them), or hit beyond `best`
-        // if at all. The three tests are pure, so their order changes only the work.
-        if !d.wide_of(dir) && d.w_sq <= farther && !d.surely_missed_along(dir) {
-            if let Some(t) = d.cast_past_first_test(dir).filter(|t| *t <= max_range) {
+        // Skipped: missed by a cheaper stand-in for ray_disc's first test,
+        // `DiscFromOrigin::wide_of` (it skips most of them; `cast` makes the test itself), or
+        // hit beyond `best` if at all. The tests are pure, so their order changes only the work.
+        if !d.wide_of(dir) && d.w_sq <= farther {
+            if let Some(t) = d.cast(dir).filter(|t| *t <= max_range) {
                 best = Some(best.map_or(t, |b: f64| b.min(t)));
             }
             farther = best.map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
@@ -307,8 +307,8 @@ fn nearest_hits(
         for k in bits(d.rays_not_wide(&rays)) {
             let dir = Vec2::new(rays.xs[k], rays.ys[k]);
             // `nearest_disc_hit`'s tests after `wide_of`, on this ray's state.
-            if d.w_sq <= farther[k] && !d.surely_missed_along(dir) {
-                if let Some(t) = d.cast_past_first_test(dir).filter(|t| *t <= batch.max_range[k]) {
+            if d.w_sq <= farther[k] {
+                if let Some(t) = d.cast(dir).filter(|t| *t <= batch.max_range[k]) {
                     best[k] = Some(best[k].map_or(t, |b: f64| b.min(t)));
                 }
                 farther[k] = best[k].map_or(f64::INFINITY, |b| hit_beyond(b, max_radius));
@@ -638,13 +638,14 @@ impl DiscFromOrigin {
     }
 
     /// Whether the ray along the unit direction `dir` surely misses, by one dot product: when
-    /// `b = w·dir` exceeds `wide_above`, [`DiscFromOrigin::surely_missed_along`] holds (so a
-    /// miss is decided as before, only sooner); most rays of a ring miss most discs this way.
+    /// `b = w·dir` exceeds `wide_above`, [`DiscFromOrigin::first_test`] finds the ray missed
+    /// (so a miss is decided as before, only sooner); most rays of a ring miss most discs this
+    /// way.
     ///
     /// Why. `wide_above` is finite only when the computed `|w|²` (`W`) and `r²` (`R`) have
     /// `W(1 − 10⁻⁵) > R`, so the origin is clearly outside. Write `ε = 2⁻⁵³` and `K = √(W − R)`.
     /// If `b ≥ 0`, the first test misses. Else `|b| < K(1 − 10⁻⁹)`, and with `h = w − dir·b` as
-    /// `surely_missed_along` computes it from the same `b` (the same bits): the exact
+    /// `first_test` computes it from the same `b` (the same bits): the exact
     /// `|w − dir·b|²` is `|w|² − b²(2 − |dir|²) − 2bδ` with `δ = w·dir − b`, `|δ| ≤ 3ε|w|` and
     /// `||dir|² − 1| ≤ 20ε` (a sensor's direction: see the module docs, "Where the rays go"), so at least
     /// `|w|² − b² − 28ε|w|²`; rounding `h` and `h·h` costs at most another `12ε|w|²`, and
@@ -705,47 +706,71 @@ impl DiscFromOrigin {
     /// Whether [`ray_disc`]'s first test decides that the ray along the unit direction `dir`
     /// misses: from clearly outside, heading away or passing beside (then [`DiscFromOrigin::cast`]
     /// is `None`). Most rays of a ring miss most discs this way.
+    #[cfg(test)]
     fn surely_missed_along(&self, dir: Vec2) -> bool {
+        matches!(self.first_test(dir), FirstTest::Missed)
+    }
+
+    /// [`ray_disc`]'s first test along `dir`, with what it computed for the rest of the cast.
+    #[inline(always)]
+    fn first_test(&self, dir: Vec2) -> FirstTest {
         let w = self.w;
         if !self.clearly_outside() {
-            return false;
+            return FirstTest::NotClearlyOutside;
         }
         let b = w.dot(dir);
         if b >= 0.0 {
-            return true;
+            return FirstTest::Missed;
         }
         let h = w - dir * b;
-        self.radius_sq() - h.dot(h) < 0.0
+        let disc = self.radius_sq() - h.dot(h);
+        if disc < 0.0 { FirstTest::Missed } else { FirstTest::Open { b, disc } }
     }
 
-    /// [`ray_disc`] along the unit direction `dir` from the origin it was made with.
+    /// [`ray_disc`] along the unit direction `dir` from the origin it was made with. Where its
+    /// first test leaves the ray open, `b = w·dir` and `r² − |h|²` are what the rest of
+    /// `ray_disc` computes again (the same operations on the same values, so the same bits),
+    /// and its tests of them have been made (`b < 0`, not `r² − |h|² < 0`): they are taken
+    /// as they are.
     fn cast(&self, dir: Vec2) -> Option<f64> {
-        if self.surely_missed_along(dir) {
-            return None;
-        }
-        self.cast_past_first_test(dir)
-    }
-
-    /// [`DiscFromOrigin::cast`] after its first test, for a ray that test has not ruled out
-    /// (`!self.surely_missed_along(dir)`, which the rings' loops have just found).
-    fn cast_past_first_test(&self, dir: Vec2) -> Option<f64> {
         let (w, radius) = (self.w, self.radius);
+        let open = match self.first_test(dir) {
+            FirstTest::Missed => return None,
+            FirstTest::Open { b, disc } => Some((b, disc)),
+            FirstTest::NotClearlyOutside => None,
+        };
         let n = w.norm();
         let c = (n - radius) * (n + radius);
         if c <= 0.0 {
             return Some(0.0);
         }
-        let b = w.dot(dir);
-        if b >= 0.0 {
-            return None; // outside and heading away (or tangent going away)
-        }
-        let h = w - dir * b;
-        let disc = self.radius_sq() - h.dot(h);
-        if disc < 0.0 {
-            return None;
-        }
+        let (b, disc) = match open {
+            Some(open) => open,
+            None => {
+                let b = w.dot(dir);
+                if b >= 0.0 {
+                    return None; // outside and heading away (or tangent going away)
+                }
+                let h = w - dir * b;
+                let disc = self.radius_sq() - h.dot(h);
+                if disc < 0.0 {
+                    return None;
+                }
+                (b, disc)
+            }
+        };
         Some(c / (-b + libm::sqrt(disc)))
     }
+}
+
+/// What [`DiscFromOrigin::first_test`] found.
+enum FirstTest {
+    /// The origin is not clearly outside: the test decides nothing.
+    NotClearlyOutside,
+    /// The ray surely misses.
+    Missed,
+    /// The ray may hit: `b = w·dir < 0` and `disc = r² − |h|² ≥ 0` (or NaN).
+    Open { b: f64, disc: f64 },
 }
 
 /// Most sensors of a ring measured as one batch ([`RangeRing::measure`]).
@@ -1891,6 +1916,60 @@ mod tests {
         assert_eq!(ir_reading(0.005, 0.01), 1.0);
         assert_eq!(ir_reading(0.0, 0.01), 1.0);
         assert!((ir_reading(0.02, 0.01) - 0.25).abs() < 1e-15);
+    }
+
+    /// `ray_disc`'s closed form as written before any test was moved ahead of it: the
+    /// reference for the proptest below.
+    fn ray_disc_closed_form(origin: Vec2, dir: Vec2, centre: Vec2, radius: f64) -> Option<f64> {
+        let w = origin - centre;
+        let n = w.norm();
+        let c = (n - radius) * (n + radius);
+        if c <= 0.0 {
+            return Some(0.0);
+        }
+        let b = w.dot(dir);
+        if b >= 0.0 {
+            return None;
+        }
+        let h = w - dir * b;
+        let disc = radius * radius - h.dot(h);
+        if disc < 0.0 {
+            return None;
+        }
+        Some(c / (-b + libm::sqrt(disc)))
+    }
+
+    proptest! {
+        /// `ray_disc` (its first test, and what that test computed reused by the rest) gives
+        /// the closed form's bits: origins inside, on the rim, just outside and far, radii
+        /// from subnormal to large, rays in every direction, through the centre and tangent.
+        #[test]
+        fn ray_disc_is_the_closed_form_bit_for_bit(
+            centre in (-50.0f64..50.0, -50.0f64..50.0),
+            radius in proptest::sample::select(vec![0.0, 1e-310, 1e-160, 1e-3, 0.09, 1.0, 7.5, 1e6]),
+            distance in proptest::sample::select(vec![0.0, 0.5, 1.0 - 1e-13, 1.0, 1.0 + 1e-13, 1.0 + 1e-9, 1.5, 3.0, 1e3]),
+            side in -PI..PI,
+            heading in -PI..PI,
+            aim in proptest::sample::select(vec![None, Some(0.0), Some(1.0), Some(-1.0)]),
+        ) {
+            let centre = Vec2::new(centre.0, centre.1);
+            let origin = centre + Vec2::from_angle(side) * (distance * radius);
+            // At random, or at the centre, or along a tangent on either side.
+            let dir = match aim {
+                None => Vec2::from_angle(heading),
+                Some(s) => {
+                    let to = centre - origin;
+                    let ahead = if to.norm() > 0.0 { to * (1.0 / to.norm()) } else { Vec2::new(1.0, 0.0) };
+                    let tangent = Vec2::new(-ahead.y, ahead.x) * s;
+                    let d = ahead + tangent * (radius / (to.norm() + radius).max(f64::MIN_POSITIVE));
+                    d * (1.0 / d.norm())
+                }
+            };
+            prop_assert_eq!(
+                ray_disc(origin, dir, centre, radius).map(f64::to_bits),
+                ray_disc_closed_form(origin, dir, centre, radius).map(f64::to_bits)
+            );
+        }
     }
 
     #[test]
