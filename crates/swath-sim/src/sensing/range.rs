@@ -1386,7 +1386,13 @@ impl<'a> Listed<'a> {
             Sink::Discs { origin, discs } => discs.push(DiscFromOrigin::new(*origin, centre, radius)),
             Sink::Bodies(bodies) => bodies.push((centre, radius)),
         }
-        self.max_radius = self.max_radius.max(radius);
+        // `f64::max` without its NaN handling (a NaN radius leaves the largest as it is either
+        // way, and the largest starts at 0 and is never NaN): a compare where `max` took eight
+        // instructions a body. Only a zero's sign could differ, which `hit_beyond`'s sum with a
+        // distance at least 0 does not keep.
+        if radius > self.max_radius {
+            self.max_radius = radius;
+        }
     }
 }
 
