@@ -23,6 +23,8 @@ import time
 
 import numpy as np
 
+from peers_args import int_in
+
 # paper-convex.toml
 DT = 0.01
 CENTER = np.array([0.0, 15.0])
@@ -239,25 +241,10 @@ def run(steps):
     return max_wall_err, max_err, min_wall, switches
 
 
-def count(low, high):
-    """An argparse type: an integer in low..=high, or a one-line error naming the range."""
-
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer in {low}..={high}")
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{value} is not in {low}..={high}")
-        return value
-
-    return parse
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     # Beyond the settling time, or no error is measured.
-    ap.add_argument("--steps", type=count(int(SETTLE / DT) + 1, 10**8), default=15000)
+    ap.add_argument("--steps", type=int_in(int(SETTLE / DT) + 1, 10**8), default=15000)
     args = ap.parse_args()
     start = time.perf_counter()
     wall_err, err, min_wall, switches = run(args.steps)

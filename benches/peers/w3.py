@@ -22,6 +22,8 @@ import time
 
 import numpy as np
 
+from peers_args import int_in
+
 DT = 0.01
 ROBOTS = 10
 L, A, B, C = 2.0, 2.0, 1.0, 2.0
@@ -76,25 +78,10 @@ def run(chains, steps):
     return max_err, (x[0, 0], y[0, 0], phi[0, 0]), (x[0, -1], y[0, -1], phi[0, -1])
 
 
-def count(low, high):
-    """An argparse type: an integer in low..=high, or a one-line error naming the range."""
-
-    def parse(text):
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer in {low}..={high}")
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{value} is not in {low}..={high}")
-        return value
-
-    return parse
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--chains", type=count(1, 10**6), default=1000)
-    ap.add_argument("--steps", type=count(1, 10**8), default=1000)
+    ap.add_argument("--chains", type=int_in(1, 10**6), default=1000)
+    ap.add_argument("--steps", type=int_in(1, 10**8), default=1000)
     args = ap.parse_args()
     start = time.perf_counter()
     err, lead, last = run(args.chains, args.steps)

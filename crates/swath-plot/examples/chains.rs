@@ -46,14 +46,21 @@ const USAGE: &str = "usage: cargo run --release -p swath-plot --example chains -
     writes STEM.csv, STEM-errors.svg/.png and STEM-turn.svg/.png (default STEM: docs/chains)";
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let stem = std::env::args().nth(1).unwrap_or_else(|| "docs/chains".to_owned());
+    let stem = match std::env::args_os().nth(1).map(std::ffi::OsString::into_string) {
+        None => "docs/chains".to_owned(),
+        Some(Ok(stem)) => stem,
+        Some(Err(_)) => {
+            eprintln!("error: the output stem is not UTF-8\n{USAGE}");
+            std::process::exit(2);
+        }
+    };
     if stem == "-h" || stem == "--help" {
         println!("{USAGE}");
         return Ok(());
     }
     // A flag, or a folder that is not there: refused before the minute of runs.
     let folder = std::path::Path::new(&stem).parent().filter(|p| !p.as_os_str().is_empty());
-    let problem = if std::env::args().count() > 2 {
+    let problem = if std::env::args_os().count() > 2 {
         Some("one output stem expected".to_owned())
     } else if stem.starts_with('-') || folder.is_some_and(|f| !f.is_dir()) {
         Some(format!("{stem}: not an output stem in an existing folder"))

@@ -98,10 +98,14 @@ impl BenchError {
     /// Whether the error is the caller's choice of size or folder (not a failure of the
     /// measurement itself).
     pub fn is_bad_input(&self) -> bool {
-        matches!(
-            self,
-            BenchError::BadSize { .. } | BenchError::NoRecording { .. } | BenchError::NotARecording(_)
-        )
+        match self {
+            BenchError::BadSize { .. } | BenchError::NoRecording { .. } | BenchError::NotARecording(_) => {
+                true
+            }
+            // A recording's folder that names no folder ([`crate::record::write_dir_atomic`]).
+            BenchError::Io { source, .. } => source.kind() == std::io::ErrorKind::InvalidInput,
+            _ => false,
+        }
     }
 }
 
@@ -351,9 +355,12 @@ pub fn run_recording(
     if size.steps == 0 || size.count == 0 || size.count > W2_MAX_FORMATIONS {
         return run(workload, size, threads);
     }
+    if dir.is_file() {
+        return Err(BenchError::NotARecording(dir.to_path_buf()));
+    }
     if dir.exists() {
-        let empty =
-            dir.read_dir().map_err(|_| BenchError::NotARecording(dir.to_path_buf()))?.next().is_none();
+        let io = |source| BenchError::Io { path: dir.to_path_buf(), source };
+        let empty = dir.read_dir().map_err(io)?.next().is_none();
         if !(empty || dir.join("trajectory.csv").is_file()) {
             return Err(BenchError::NotARecording(dir.to_path_buf()));
         }

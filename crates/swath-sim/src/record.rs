@@ -239,9 +239,14 @@ pub fn run_to_dir_with(
 }
 
 /// Runs `write` into a fresh hidden sibling folder of `out` (`.<name>.partial-<pid>`, its
-/// parent folders created) and, where it succeeds, renames that folder to `out`, replacing
-/// what was there; where anything fails, the partial folder is removed and `out` is left as it
-/// was. `io_err` makes the error of a failed folder operation on a path.
+/// parent folders created) and, where it succeeds, puts that folder at `out`: a previous `out`
+/// is first renamed aside (`.<name>.old-<pid>`), then the partial folder renamed to `out`,
+/// then the old one removed, so that at no moment is `out` half-written or gone with nothing in
+/// its place (if the second rename fails, the old folder is renamed back). Where anything
+/// fails, the partial folder is removed and `out` is left as it was. An `out` that names no
+/// folder of its own (`.`, `..`, a path ending in one) is refused with `InvalidInput`: its
+/// partial folder would sit inside it. `io_err` makes the error of a failed folder operation on
+/// a path.
 pub fn write_dir_atomic<T, E>(
     out: &Path,
     io_err: impl Fn(PathBuf, io::Error) -> E,
@@ -252,20 +257,40 @@ pub fn write_dir_atomic<T, E>(
         let io_err = &io_err;
         move |source| io_err(path, source)
     };
+    // A last component `.` is dropped from `file_name` (`out/.` names `out`, yet cannot be
+    // renamed): refused as well.
+    let raw = out.as_os_str().to_string_lossy();
+    let raw = raw.trim_end_matches('/');
+    let name = out.file_name().filter(|_| raw != "." && !raw.ends_with("/."));
+    let Some(name) = name.map(|n| n.to_string_lossy().into_owned()) else {
+        let why = "names no folder of its own; give a folder's name";
+        return Err(io_err(out.to_path_buf(), io::Error::new(io::ErrorKind::InvalidInput, why)));
+    };
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
     fs::create_dir_all(&parent).map_err(on(&parent))?;
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
     let partial = parent.join(format!(".{name}.partial-{}", std::process::id()));
     let _ = fs::remove_dir_all(&partial);
     fs::create_dir(&partial).map_err(on(&partial))?;
     let result = write(&partial).and_then(|value| {
-        if out.exists() {
-            fs::remove_dir_all(out).map_err(on(out))?;
+        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
+        let replaced = out.exists();
+        if replaced {
+            let _ = fs::remove_dir_all(&old);
+            fs::rename(out, &old).map_err(on(out))?;
         }
-        fs::rename(&partial, out).map_err(on(out))?;
+        if let Err(e) = fs::rename(&partial, out) {
+            if replaced {
+                let _ = fs::rename(&old, out);
+            }
+            return Err(on(out)(e));
+        }
+        if replaced {
+            // The new folder is in place; an old one that will not go is only litter.
+            let _ = fs::remove_dir_all(&old);
+        }
         Ok(value)
     });
     if result.is_err() {
@@ -319,4 +344,53 @@ fn to_pretty_json<T: Serialize>(value: &T) -> String {
     let mut s = serde_json::to_string_pretty(value).unwrap_or_default();
     s.push('\n');
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// `write_dir_atomic` replaces a folder whole, leaves it as it was when the writing fails,
+    /// refuses a path that names no folder of its own (which would have emptied that folder),
+    /// and leaves nothing beside it.
+    #[test]
+    fn folders_are_replaced_whole_or_not_at_all() {
+        let root = tempfile::tempdir().unwrap();
+        let out = root.path().join("out");
+        fs::create_dir(&out).unwrap();
+        fs::write(out.join("old.txt"), "old").unwrap();
+        let io = |path: PathBuf, source: io::Error| (path, source.kind());
+
+        let failed: Result<(), _> = write_dir_atomic(&out, io, |partial| {
+            fs::write(partial.join("half.txt"), "half").unwrap();
+            Err((partial.to_path_buf(), io::ErrorKind::Other))
+        });
+        assert!(failed.is_err());
+        assert_eq!(names(&out), ["old.txt"]);
+        assert_eq!(names(root.path()), ["out"]);
+
+        write_dir_atomic(&out, io, |partial| {
+            fs::write(partial.join("new.txt"), "new").map_err(|e| io(partial.into(), e))
+        })
+        .unwrap();
+        assert_eq!(names(&out), ["new.txt"]);
+        assert_eq!(names(root.path()), ["out"]);
+
+        for unnamed in [out.join("."), out.join(".."), PathBuf::from(".")] {
+            let refused = write_dir_atomic(&unnamed, io, |_| Ok(()));
+            assert_eq!(refused.map_err(|(_, kind)| kind), Err(io::ErrorKind::InvalidInput), "{unnamed:?}");
+        }
+        assert_eq!(names(&out), ["new.txt"]);
+        assert_eq!(names(root.path()), ["out"]);
+    }
 }

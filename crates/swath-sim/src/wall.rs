@@ -26,7 +26,7 @@ use core::f64::consts::TAU;
 
 use swath_core::math::Vec2;
 
-use chain::{Chain, KeptNear, NearList};
+use chain::{Chain, EndsBox, KeptNear, NearList};
 use conic::{Conic, ConicFrom, RootTrack};
 use sine::SineWall;
 
@@ -297,13 +297,29 @@ impl NearWall<'_> {
         {
             return conic.cast_ray(dir, max_range);
         }
-        if let Some(p) = &self.patch
-            && origin == p.centre
-            && castable(dir, max_range)
-            && max_range <= p.max_range
-        {
-            // The patch's segments all off the ray: no hit ([`NearList::surely_missed`]).
-            if p.near.surely_missed(dir) {
+        match &self.patch {
+            Some(p) if origin == p.centre => {
+                self.cast_in_patch(p, &p.near.ends_box(), origin, dir, max_range)
+            }
+            _ => self.wall.cast_ray_toward(origin, dir, max_range),
+        }
+    }
+
+    /// [`NearWall::cast_ray_toward`] of a ray from `origin`, the centre of the patch `p` (equal
+    /// to it, a zero's sign aside), whose box of ends is `ends`: through the patch's segments
+    /// where they decide, else the full cast.
+    #[inline(always)]
+    fn cast_in_patch(
+        &self,
+        p: &Patch<'_>,
+        ends: &EndsBox,
+        origin: Vec2,
+        dir: Vec2,
+        max_range: f64,
+    ) -> Option<f64> {
+        if castable(dir, max_range) && max_range <= p.max_range {
+            // The patch's segments all off the ray: no hit ([`EndsBox::surely_missed`]).
+            if ends.surely_missed(dir) {
                 return None;
             }
             if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, max_range) {
@@ -337,17 +353,7 @@ impl NearWall<'_> {
         };
         let ends = p.near.ends_box();
         for k in rays {
-            let (dir, range) = (Vec2::new(xs[k], ys[k]), max_range[k]);
-            if castable(dir, range) && range <= p.max_range {
-                if ends.surely_missed(dir) {
-                    continue;
-                }
-                if let Some(answer) = p.chain.cast_ray_among(p.near, origin, dir, range) {
-                    out[k] = answer;
-                    continue;
-                }
-            }
-            out[k] = self.wall.cast_ray_toward(origin, dir, range);
+            out[k] = self.cast_in_patch(&p, &ends, origin, Vec2::new(xs[k], ys[k]), max_range[k]);
         }
         out
     }
@@ -361,6 +367,7 @@ impl NearWall<'_> {
 /// The indices of the set bits of `mask` below `N` (at most 32), in increasing order.
 #[inline(always)]
 pub(crate) fn set_bits<const N: usize>(mask: u32) -> impl Iterator<Item = usize> {
+    const { assert!(N <= 32, "a mask of u32 holds at most 32 rays") };
     let mut mask = if N >= 32 { mask } else { mask & ((1 << N) - 1) };
     core::iter::from_fn(move || {
         (mask != 0).then(|| {
@@ -1445,17 +1452,25 @@ mod tests {
         // The same rays eight at a time, the ranges mixed among them, every third left out.
         let rays: Vec<(Vec2, f64)> =
             angles.iter().flat_map(|&a| ranges.iter().map(move |&r| (Vec2::from_angle(a), r))).collect();
-        for chunk in rays.chunks(8) {
-            let (mut xs, mut ys, mut rs) = ([0.0; 8], [0.0; 8], [0.0; 8]);
-            for (k, &(d, r)) in chunk.iter().enumerate() {
-                (xs[k], ys[k], rs[k]) = (d.x, d.y, r);
-            }
-            let valid = ((1u32 << chunk.len()) - 1) & !0b0100_1001;
-            let got = near.cast_rays_toward(o, &xs, &ys, &rs, valid);
-            for (k, got) in got.iter().enumerate() {
-                let want =
-                    (valid >> k & 1 != 0).then(|| w.cast_ray_toward(o, Vec2::new(xs[k], ys[k]), rs[k]));
-                assert_eq!(got.map(f64::to_bits), want.flatten().map(f64::to_bits), "{o:?} ray {k}");
+        // Also from a point beside the patch's centre (every ray the full cast), with a lane
+        // without a direction, and with mask bits beyond the eight lanes (ignored).
+        let cases = [(o, None, 0), (o + Vec2::new(0.25, 0.0), None, 0), (o, Some(1), !0xff)];
+        for (from, nan_lane, high_bits) in cases {
+            for chunk in rays.chunks(8) {
+                let (mut xs, mut ys, mut rs) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+                for (k, &(d, r)) in chunk.iter().enumerate() {
+                    (xs[k], ys[k], rs[k]) = (d.x, d.y, r);
+                }
+                if let Some(k) = nan_lane {
+                    xs[k] = f64::NAN;
+                }
+                let valid = ((1u32 << chunk.len()) - 1) & !0b0100_1001;
+                let got = near.cast_rays_toward(from, &xs, &ys, &rs, valid | high_bits);
+                for (k, got) in got.iter().enumerate() {
+                    let want = (valid >> k & 1 != 0)
+                        .then(|| w.cast_ray_toward(from, Vec2::new(xs[k], ys[k]), rs[k]));
+                    assert_eq!(got.map(f64::to_bits), want.flatten().map(f64::to_bits), "{from:?} ray {k}");
+                }
             }
         }
         decided

@@ -238,16 +238,16 @@ fn figure_json(f: &Figure, cores: usize) -> serde_json::Result<Value> {
 /// Refuses an `--out` that cannot be written, before anything is measured: a folder, or a
 /// file in a folder that does not exist.
 fn check_out(path: &Path) -> Result<(), BadFlag> {
+    let bad = |why: String| Err(BadFlag(format!("--out {}: {why}", path.display())));
+    if path.as_os_str().is_empty() || path.file_name().is_none() {
+        return bad("names no file; give a file name such as bench.json".into());
+    }
     if path.is_dir() {
-        return Err(BadFlag(format!(
-            "--out {}: is a folder; give a file name such as bench.json",
-            path.display()
-        )));
+        return bad("is a folder; give a file name such as bench.json".into());
     }
     match path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        Some(parent) if !parent.is_dir() => {
-            Err(BadFlag(format!("--out {}: the folder {} does not exist", path.display(), parent.display())))
-        }
+        Some(parent) if parent.is_file() => bad(format!("{} is a file, not a folder", parent.display())),
+        Some(parent) if !parent.is_dir() => bad(format!("the folder {} does not exist", parent.display())),
         _ => Ok(()),
     }
 }

@@ -145,6 +145,11 @@ fn main() -> ExitCode {
                         .is_some_and(swath_sweep::SweepError::is_bad_input)
                     || e.downcast_ref::<ViewError>().is_some_and(ViewError::is_bad_input)
                     || matches!(e.downcast_ref::<RunError>(), Some(RunError::NotARunFolder(_)))
+                    // An output folder that names no folder (`record::write_dir_atomic`).
+                    || matches!(
+                        e.downcast_ref::<RunError>(),
+                        Some(RunError::Io { source, .. }) if source.kind() == io::ErrorKind::InvalidInput
+                    )
                     || matches!(
                         e.downcast_ref::<swath_plot::reproduce::ReproduceError>(),
                         Some(swath_plot::reproduce::ReproduceError::NotAReproduction(_))

@@ -117,6 +117,12 @@ fn recordings_replace_only_recordings() {
         .collect();
     files.sort();
     assert_eq!(files, ["errors.csv", "events.csv", "frames.csv", "trajectory.csv"]);
+    // From inside the recording, `--record .` names no folder of its own: refused, the
+    // recording kept (replacing it would have emptied the folder the partial one was in).
+    let inside = swath(&dir.path().join("rec"), &["bench", "--workload", "W2", "--quick", "--record", "."]);
+    assert_eq!(inside.status.code(), Some(2), "stderr: {}", String::from_utf8_lossy(&inside.stderr));
+    assert!(String::from_utf8_lossy(&inside.stderr).contains("names no folder"));
+    assert_eq!(std::fs::read_dir(dir.path().join("rec")).unwrap().count(), 4);
     let mut top: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -730,8 +730,8 @@ impl DiscFromOrigin {
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with. Where its
     /// first test leaves the ray open, `b = w·dir` and `r² − |h|²` are what the rest of
     /// `ray_disc` computes again (the same operations on the same values, so the same bits),
-    /// and its tests of them have been made (`b < 0`, not `r² − |h|² < 0`): they are taken
-    /// as they are.
+    /// and its tests of them have been made (not `b ≥ 0`, not `r² − |h|² < 0`): they are
+    /// taken as they are.
     fn cast(&self, dir: Vec2) -> Option<f64> {
         let (w, radius) = (self.w, self.radius);
         let open = match self.first_test(dir) {
@@ -769,7 +769,8 @@ enum FirstTest {
     NotClearlyOutside,
     /// The ray surely misses.
     Missed,
-    /// The ray may hit: `b = w·dir < 0` and `disc = r² − |h|² ≥ 0` (or NaN).
+    /// The ray may hit: `b = w·dir` is not `≥ 0` and `disc = r² − |h|²` not `< 0` (either may
+    /// be NaN).
     Open { b: f64, disc: f64 },
 }
 

@@ -153,7 +153,21 @@ pub(super) struct EndsBox {
 }
 
 impl EndsBox {
-    /// [`NearList::surely_missed`].
+    /// Whether the ray from the list's centre along `dir` (a sensor's direction) surely hits
+    /// none of its segments: the box of their ends lies wholly beyond the margin on one side of
+    /// its line, or behind its start as a block does ([`Chain::cast_ray_among`]).
+    ///
+    /// Why. Every end `p` lies in the box (the quadrilateral of its corners), and `d × p` and
+    /// `d·p` are linear in `p`, so they lie between their values at the corners; their computed
+    /// values (the side test's from the list's offset) differ from the exact ones by a few
+    /// `ε(|p|₁ + |offset|₁ + |corner|₁)`, far within the allowance. So when every corner's
+    /// cross exceeds the margin plus the allowance (or every one is below its negative), every
+    /// end's computed cross is beyond the margin on that side, and the side test skips every
+    /// segment. When every corner's `d·c` is below
+    /// `−(BEHIND_SLACK·R₁ + allowance + margin)`, every end has
+    /// `d·p < −(BEHIND_SLACK·|p| + margin)` (`|p| ≤ |p|₁ ≤ R₁`, `|·|₁` being convex), which is
+    /// what skipping a block behind the start rests on: each segment misses. Either way
+    /// `cast_ray_among` would find no hit.
     #[inline(always)]
     pub(super) fn surely_missed(&self, dir: Vec2) -> bool {
         let crosses = self.corners.map(|c| dir.cross(c));
@@ -223,7 +237,7 @@ pub(super) struct NearList {
     side_margin: f64,
     /// The corners of a box holding every end of `segments` (seen from the query's centre),
     /// their rounding allowance `10⁻¹²(Σ|corner|₁ + |offset|₁)`, and `BEHIND_SLACK·R₁` plus
-    /// that allowance, `R₁` the largest `|corner|₁` ([`NearList::surely_missed`]).
+    /// that allowance, `R₁` the largest `|corner|₁` ([`EndsBox::surely_missed`]).
     ends: [Vec2; 4],
     ends_slack: f64,
     ends_behind: f64,
@@ -256,27 +270,14 @@ impl NearList {
         self.ends_behind = BEHIND_SLACK * r1 + self.ends_slack;
     }
 
-    /// Whether the ray from the list's centre along `dir` (a sensor's direction) surely hits
-    /// none of its segments: the box of their ends lies wholly beyond the margin on one side of
-    /// its line, or behind its start as a block does ([`Chain::cast_ray_among`]).
-    ///
-    /// Why. Every end `p` lies in the box (the quadrilateral of its corners), and `d × p` and
-    /// `d·p` are linear in `p`, so they lie between their values at the corners; their computed
-    /// values (the side test's from the list's offset) differ from the exact ones by a few
-    /// `ε(|p|₁ + |offset|₁ + |corner|₁)`, far within the allowance. So when every corner's
-    /// cross exceeds the margin plus the allowance (or every one is below its negative), every
-    /// end's computed cross is beyond the margin on that side, and the side test skips every
-    /// segment. When every corner's `d·c` is below
-    /// `−(BEHIND_SLACK·R₁ + allowance + margin)`, every end has
-    /// `d·p < −(BEHIND_SLACK·|p| + margin)` (`|p| ≤ |p|₁ ≤ R₁`, `|·|₁` being convex), which is
-    /// what skipping a block behind the start rests on: each segment misses. Either way
-    /// `cast_ray_among` would find no hit.
-    #[inline(always)]
+    /// [`EndsBox::surely_missed`] of the list's box of ends.
+    #[cfg(test)]
     pub(super) fn surely_missed(&self, dir: Vec2) -> bool {
         self.ends_box().surely_missed(dir)
     }
 
-    /// What [`NearList::surely_missed`] reads, taken out once for the rays of a ring.
+    /// The box of the list's ends with its allowances, what [`EndsBox::surely_missed`] reads
+    /// (taken out once for the rays of a ring).
     #[inline(always)]
     pub(super) fn ends_box(&self) -> EndsBox {
         EndsBox {
