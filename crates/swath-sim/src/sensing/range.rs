@@ -714,17 +714,29 @@ impl DiscFromOrigin {
     /// [`ray_disc`]'s first test along `dir`, with what it computed for the rest of the cast.
     #[inline(always)]
     fn first_test(&self, dir: Vec2) -> FirstTest {
-        let w = self.w;
         if !self.clearly_outside() {
             return FirstTest::NotClearlyOutside;
         }
+        match self.open_along(dir) {
+            Some((b, disc)) => FirstTest::Open { b, disc },
+            None => FirstTest::Missed,
+        }
+    }
+
+    /// `(b, r² − |h|²)` of the ray along `dir` (`b = w·dir`, `h = w − dir·b`), or `None` where
+    /// `ray_disc` finds from them that it misses: heading away (`b ≥ 0`, or tangent going away)
+    /// or passing beside (`r² − |h|² < 0`).
+    #[inline(always)]
+    fn open_along(&self, dir: Vec2) -> Option<(f64, f64)> {
+        let w = self.w;
         let b = w.dot(dir);
         if b >= 0.0 {
-            return FirstTest::Missed;
+            return None;
         }
         let h = w - dir * b;
         let disc = self.radius_sq() - h.dot(h);
-        if disc < 0.0 { FirstTest::Missed } else { FirstTest::Open { b, disc } }
+        // Not `disc < 0`: a NaN goes on, as in `ray_disc`.
+        if disc < 0.0 { None } else { Some((b, disc)) }
     }
 
     /// [`ray_disc`] along the unit direction `dir` from the origin it was made with. Where its
@@ -746,18 +758,7 @@ impl DiscFromOrigin {
         }
         let (b, disc) = match open {
             Some(open) => open,
-            None => {
-                let b = w.dot(dir);
-                if b >= 0.0 {
-                    return None; // outside and heading away (or tangent going away)
-                }
-                let h = w - dir * b;
-                let disc = self.radius_sq() - h.dot(h);
-                if disc < 0.0 {
-                    return None;
-                }
-                (b, disc)
-            }
+            None => self.open_along(dir)?,
         };
         Some(c / (-b + libm::sqrt(disc)))
     }
