@@ -39,7 +39,7 @@ use serde::Serialize;
 use swath_core::math::Vec2;
 
 use crate::crowd::{Crowd, CrowdError};
-use crate::record::{CsvRecorder, RunOptions, write_dir_atomic};
+use crate::record::{CsvRecorder, RunOptions, UnnamedFolder, write_dir_atomic};
 use crate::scenario::{Scenario, ScenarioError, load, load_text};
 use crate::sim::{Observer, SimError, Simulation};
 
@@ -92,6 +92,9 @@ pub enum BenchError {
         "{0}: exists and is not a bench recording (no trajectory.csv); choose another --record or remove it"
     )]
     NotARecording(PathBuf),
+    /// The recording's folder names no folder of its own ([`write_dir_atomic`]).
+    #[error(transparent)]
+    Unnamed(#[from] UnnamedFolder),
 }
 
 impl BenchError {
@@ -99,11 +102,10 @@ impl BenchError {
     /// measurement itself).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            BenchError::BadSize { .. } | BenchError::NoRecording { .. } | BenchError::NotARecording(_) => {
-                true
-            }
-            // A recording's folder that names no folder ([`crate::record::write_dir_atomic`]).
-            BenchError::Io { source, .. } => source.kind() == std::io::ErrorKind::InvalidInput,
+            BenchError::BadSize { .. }
+            | BenchError::NoRecording { .. }
+            | BenchError::NotARecording(_)
+            | BenchError::Unnamed(_) => true,
             _ => false,
         }
     }

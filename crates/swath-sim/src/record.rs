@@ -210,7 +210,24 @@ pub enum RunError {
     /// The output folder exists and is not a previous run (no `scenario.toml` in it).
     #[error("{0}: exists and is not a swath run folder; choose another --out or remove it")]
     NotARunFolder(PathBuf),
+    /// The output names no folder of its own ([`write_dir_atomic`]).
+    #[error(transparent)]
+    Unnamed(#[from] UnnamedFolder),
 }
+
+impl RunError {
+    /// Whether the error is the caller's choice of output folder (not a failure of the run).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, RunError::NotARunFolder(_) | RunError::Unnamed(_))
+    }
+}
+
+/// An output path that names no folder of its own (`.`, `..`, a path ending in one), refused
+/// by [`write_dir_atomic`]: its partial folder would sit inside it, and the rename would empty
+/// it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}: names no folder of its own; give a folder's name")]
+pub struct UnnamedFolder(pub PathBuf);
 
 /// Runs `scenario` and writes the files of DESIGN.md §6 into `out`, atomically.
 ///
@@ -244,10 +261,10 @@ pub fn run_to_dir_with(
 /// then the old one removed, so that at no moment is `out` half-written or gone with nothing in
 /// its place (if the second rename fails, the old folder is renamed back). Where anything
 /// fails, the partial folder is removed and `out` is left as it was. An `out` that names no
-/// folder of its own (`.`, `..`, a path ending in one) is refused with `InvalidInput`: its
+/// folder of its own (`.`, `..`, a path ending in one) is refused with [`UnnamedFolder`]: its
 /// partial folder would sit inside it. `io_err` makes the error of a failed folder operation on
 /// a path.
-pub fn write_dir_atomic<T, E>(
+pub fn write_dir_atomic<T, E: From<UnnamedFolder>>(
     out: &Path,
     io_err: impl Fn(PathBuf, io::Error) -> E,
     write: impl FnOnce(&Path) -> Result<T, E>,
@@ -263,8 +280,7 @@ pub fn write_dir_atomic<T, E>(
     let raw = raw.trim_end_matches('/');
     let name = out.file_name().filter(|_| raw != "." && !raw.ends_with("/."));
     let Some(name) = name.map(|n| n.to_string_lossy().into_owned()) else {
-        let why = "names no folder of its own; give a folder's name";
-        return Err(io_err(out.to_path_buf(), io::Error::new(io::ErrorKind::InvalidInput, why)));
+        return Err(UnnamedFolder(out.to_path_buf()).into());
     };
     let parent = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -365,15 +381,26 @@ mod tests {
     /// and leaves nothing beside it.
     #[test]
     fn folders_are_replaced_whole_or_not_at_all() {
+        /// What a failed call reports: the unnamed folder, or an operation's path and kind.
+        #[derive(Debug, PartialEq)]
+        enum Failed {
+            Unnamed(PathBuf),
+            Io(PathBuf, io::ErrorKind),
+        }
+        impl From<UnnamedFolder> for Failed {
+            fn from(UnnamedFolder(path): UnnamedFolder) -> Failed {
+                Failed::Unnamed(path)
+            }
+        }
         let root = tempfile::tempdir().unwrap();
         let out = root.path().join("out");
         fs::create_dir(&out).unwrap();
         fs::write(out.join("old.txt"), "old").unwrap();
-        let io = |path: PathBuf, source: io::Error| (path, source.kind());
+        let io = |path: PathBuf, source: io::Error| Failed::Io(path, source.kind());
 
         let failed: Result<(), _> = write_dir_atomic(&out, io, |partial| {
             fs::write(partial.join("half.txt"), "half").unwrap();
-            Err((partial.to_path_buf(), io::ErrorKind::Other))
+            Err(Failed::Io(partial.to_path_buf(), io::ErrorKind::Other))
         });
         assert!(failed.is_err());
         assert_eq!(names(&out), ["old.txt"]);
@@ -386,9 +413,9 @@ mod tests {
         assert_eq!(names(&out), ["new.txt"]);
         assert_eq!(names(root.path()), ["out"]);
 
-        for unnamed in [out.join("."), out.join(".."), PathBuf::from(".")] {
+        for unnamed in [out.join("."), out.join(".."), PathBuf::from("."), PathBuf::from("a/b/.")] {
             let refused = write_dir_atomic(&unnamed, io, |_| Ok(()));
-            assert_eq!(refused.map_err(|(_, kind)| kind), Err(io::ErrorKind::InvalidInput), "{unnamed:?}");
+            assert_eq!(refused, Err(Failed::Unnamed(unnamed.clone())));
         }
         assert_eq!(names(&out), ["new.txt"]);
         assert_eq!(names(root.path()), ["out"]);

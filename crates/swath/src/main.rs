@@ -144,12 +144,7 @@ fn main() -> ExitCode {
                     || e.downcast_ref::<swath_sweep::SweepError>()
                         .is_some_and(swath_sweep::SweepError::is_bad_input)
                     || e.downcast_ref::<ViewError>().is_some_and(ViewError::is_bad_input)
-                    || matches!(e.downcast_ref::<RunError>(), Some(RunError::NotARunFolder(_)))
-                    // An output folder that names no folder (`record::write_dir_atomic`).
-                    || matches!(
-                        e.downcast_ref::<RunError>(),
-                        Some(RunError::Io { source, .. }) if source.kind() == io::ErrorKind::InvalidInput
-                    )
+                    || e.downcast_ref::<RunError>().is_some_and(RunError::is_bad_input)
                     || matches!(
                         e.downcast_ref::<swath_plot::reproduce::ReproduceError>(),
                         Some(swath_plot::reproduce::ReproduceError::NotAReproduction(_))
