@@ -15,6 +15,7 @@ use std::fmt::Write as _;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use swath_plot::{DrawResult, Picture, write_svg_and_png};
 use swath_sim::chains::{
     ChainError, ChainRun, Divergence, FollowerPeaks, Information, SPACING, Wheels, longest_chain_in_turn,
     turn_speed,
@@ -60,9 +61,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     // A flag, or a folder that is not there: refused before the minute of runs.
     let folder = std::path::Path::new(&stem).parent().filter(|p| !p.as_os_str().is_empty());
+    // The stem's file name, before which the figures' suffixes go.
+    let name = &stem[stem.rfind('/').map_or(0, |i| i + 1)..];
     let problem = if std::env::args_os().count() > 2 {
         Some("one output stem expected".to_owned())
-    } else if stem.starts_with('-') || folder.is_some_and(|f| !f.is_dir()) {
+    } else if stem.starts_with('-') || folder.is_some_and(|f| !f.is_dir()) || matches!(name, "" | "." | "..")
+    {
         Some(format!("{stem}: not an output stem in an existing folder"))
     } else {
         None
@@ -71,13 +75,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         eprintln!("error: {problem}\n{USAGE}");
         std::process::exit(2);
     }
-    plotters::style::register_font(
-        "sans-serif",
-        FontStyle::Normal,
-        include_bytes!("../../../fonts/DejaVuSans.ttf"),
-    )
-    .map_err(|_| "the embedded font did not load")?;
-
     let mut cases = Vec::new();
     for information in [Information::Noise, Information::Latency] {
         for perturb_first in [true, false] {
@@ -132,12 +129,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write_atomic(&format!("{stem}.csv"), csv.as_bytes())?;
 
     report(&cases);
-    let errors = format!("{stem}-errors");
-    write_svg(&format!("{errors}.svg"), ERRORS_SIZE, |root| errors_figure(root, &cases))?;
-    write_png(&format!("{errors}.png"), ERRORS_SIZE, |root| errors_figure(root, &cases))?;
-    let turn = format!("{stem}-turn");
-    write_svg(&format!("{turn}.svg"), (1100, 800), |root| turn_figure(root, &cases))?;
-    write_png(&format!("{turn}.png"), (1100, 800), |root| turn_figure(root, &cases))?;
+    let dir = folder.unwrap_or(std::path::Path::new(""));
+    write_svg_and_png(&ErrorsFigure(&cases), ERRORS_SIZE, dir, &format!("{name}-errors"))?;
+    write_svg_and_png(&TurnFigure(&cases), (1100, 800), dir, &format!("{name}-turn"))?;
     Ok(())
 }
 
@@ -147,31 +141,28 @@ fn write_atomic(path: &str, bytes: &[u8]) -> Result<(), Box<dyn std::error::Erro
         .map_err(|e| format!("{path}: {e}").into())
 }
 
-/// Draws into an SVG text and writes it.
-fn write_svg(
-    path: &str,
-    size: (u32, u32),
-    draw: impl FnOnce(DrawingArea<SVGBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let mut svg = String::new();
-    draw(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
-    write_atomic(path, svg.as_bytes())
+/// The peak errors against robot index of the straight chains, as a [`Picture`].
+struct ErrorsFigure<'a>(&'a [Case]);
+
+impl Picture for ErrorsFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        errors_figure(root, self.0)
+    }
 }
 
-/// Draws into an RGB buffer and writes it as a PNG.
-fn write_png(
-    path: &str,
-    (w, h): (u32, u32),
-    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), Box<dyn std::error::Error>>,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let mut buffer = vec![0u8; (w * h * 3) as usize];
-    draw(BitMapBackend::with_buffer(&mut buffer, (w, h)).into_drawing_area())?;
-    let mut png = Vec::new();
-    let mut encoder = png::Encoder::new(&mut png, w, h);
-    encoder.set_color(png::ColorType::Rgb);
-    encoder.set_depth(png::BitDepth::Eight);
-    encoder.write_header()?.write_image_data(&buffer)?;
-    write_atomic(path, &png)
+/// The speeds along the chains in a steady turn, as a [`Picture`].
+struct TurnFigure<'a>(&'a [Case]);
+
+impl Picture for TurnFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        turn_figure(root, self.0)
+    }
 }
 
 /// The numbers `docs/chains.md` quotes.
@@ -239,10 +230,7 @@ fn series(peaks: &[FollowerPeaks], f: Measure) -> Vec<(f64, f64)> {
     peaks.iter().map(|p| (p.robot as f64, f(p).max(FLOOR))).collect()
 }
 
-fn errors_figure<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    cases: &[Case],
-) -> Result<(), Box<dyn std::error::Error>>
+fn errors_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cases: &[Case]) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -320,14 +308,10 @@ where
         legend.draw(&PathElement::new(vec![(x0, y), (x0 + 32, y)], color.stroke_width(3)))?;
         legend.draw(&Text::new(label, (x0 + 44, y), ("sans-serif", 16)))?;
     }
-    root.present()?;
     Ok(())
 }
 
-fn turn_figure<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    cases: &[Case],
-) -> Result<(), Box<dyn std::error::Error>>
+fn turn_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cases: &[Case]) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -404,6 +388,5 @@ where
         .border_style(BLACK)
         .background_style(WHITE)
         .draw()?;
-    root.present()?;
     Ok(())
 }

@@ -6,6 +6,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::Picture;
 use crate::data::{Bounds, RunData};
 use crate::draw::{DrawResult, LegendEntry, Stroke, Swatch, Theme, WALL};
 use crate::error::PlotError;
@@ -118,6 +119,23 @@ impl CoverageMap {
     }
 }
 
+/// The coverage figure ([`draw`]) as a [`Picture`].
+pub(crate) struct MapPicture<'a> {
+    pub data: &'a RunData,
+    pub map: &'a CoverageMap,
+    pub summary: &'a str,
+    pub prefix: &'a str,
+}
+
+impl Picture for MapPicture<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.data, self.map, self.summary, self.prefix)
+    }
+}
+
 /// The coverage figure: the map, the wall, and the numbers of `metrics.json` in the caption.
 pub fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -196,6 +214,22 @@ pub struct Progress {
     pub covered: f64,
     /// Overlap over covered area.
     pub overlap: f64,
+}
+
+/// The progress figure ([`draw_progress`]) as a [`Picture`].
+pub(crate) struct ProgressPicture<'a> {
+    pub data: &'a RunData,
+    pub progress: &'a [Progress],
+    pub prefix: &'a str,
+}
+
+impl Picture for ProgressPicture<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_progress(root, self.data, self.progress, self.prefix)
+    }
 }
 
 /// Coverage against laps and passes: the covered and overlap fractions at the end of each.

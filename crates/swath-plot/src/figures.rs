@@ -4,6 +4,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+use crate::Picture;
 use crate::data::{Bounds, RunData};
 use crate::draw::{
     Axes, Chart, DrawResult, FRAME_X, FRAME_Y, LEADER, LEGEND_FOLLOWERS, LegendEntry, LegendLayout, Stroke,
@@ -53,6 +54,22 @@ where
         Figure::Paths => paths(root, &theme, data, &prefix),
         Figure::Frames => frames(root, &theme, data, &prefix),
         Figure::Errors => errors(root, &theme, data, &prefix),
+    }
+}
+
+/// A [`Figure`] of a run's `data`, its captions after `prefix`, as a [`Picture`].
+pub(crate) struct RunFigure<'a> {
+    pub figure: Figure,
+    pub data: &'a RunData,
+    pub prefix: Option<&'a str>,
+}
+
+impl Picture for RunFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(self.figure, root, self.data, self.prefix)
     }
 }
 

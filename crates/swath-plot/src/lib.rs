@@ -51,9 +51,11 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use plotters::prelude::{IntoDrawingArea, SVGBackend};
+use plotters::coord::Shift;
+use plotters::prelude::{DrawingArea, DrawingBackend, IntoDrawingArea, SVGBackend};
 
 pub use data::{MAX_FRAMES, MAX_POINTS_PER_CURVE};
+pub use draw::DrawResult;
 pub use error::{CsvErrorKind, PlotError};
 pub use figures::Figure;
 pub use swath_sim::csv_reader::{MAX_LINE as MAX_CSV_LINE, MAX_VALUE as MAX_CSV_VALUE};
@@ -108,89 +110,26 @@ impl PlotOptions {
 /// hidden temporary name in `out_dir` and renamed when complete; existing figures are replaced.
 pub fn plot_run(run_dir: &Path, out_dir: &Path, opts: &PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
     opts.validate()?;
-    let font = register_font()?;
     let data = data::load(run_dir)?;
     fs::create_dir_all(out_dir).map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
     let mut written = Vec::with_capacity(2 * Figure::ALL.len());
+    let size = (opts.width, opts.height);
     for figure in Figure::ALL {
-        let size = (opts.width, opts.height);
         let prefix = opts.caption_prefix.as_deref();
-
-        let path = out_dir.join(format!("{}.svg", figure.stem()));
-        let mut svg = String::new();
-        {
-            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-            figures::draw(figure, &root, &data, prefix)
-                .and_then(|()| Ok(root.present()?))
-                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        }
-        write_atomic(&path, svg.as_bytes())?;
-        drop(svg);
-        written.push(path);
-
-        let path = out_dir.join(format!("{}.png", figure.stem()));
-        let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
-        {
-            let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
-            figures::draw(figure, &root, &data, prefix)
-                .and_then(|()| Ok(root.present()?))
-                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        }
-        let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        write_atomic(&path, &png)?;
-        written.push(path);
+        let picture = figures::RunFigure { figure, data: &data, prefix };
+        written.extend(write_svg_and_png(&picture, size, out_dir, figure.stem())?.0);
     }
     let map_path = run_dir.join("coverage.pgm");
     if map_path.is_file() {
         let map = coverage_map::CoverageMap::read(&map_path)?;
         let summary = coverage_summary(&run_dir.join("metrics.json"))?;
         let prefix = opts.caption_prefix.as_deref().map(|p| format!("{} ", p.trim())).unwrap_or_default();
-        let size = (opts.width, opts.height);
-        let path = out_dir.join("coverage.svg");
-        let mut svg = String::new();
-        {
-            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-            coverage_map::draw(&root, &data, &map, &summary, &prefix)
-                .and_then(|()| Ok(root.present()?))
-                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        }
-        write_atomic(&path, svg.as_bytes())?;
-        written.push(path);
-        let path = out_dir.join("coverage.png");
-        let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
-        {
-            let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
-            coverage_map::draw(&root, &data, &map, &summary, &prefix)
-                .and_then(|()| Ok(root.present()?))
-                .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        }
-        let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-        write_atomic(&path, &png)?;
-        written.push(path);
+        let picture = coverage_map::MapPicture { data: &data, map: &map, summary: &summary, prefix: &prefix };
+        written.extend(write_svg_and_png(&picture, size, out_dir, "coverage")?.0);
         let progress = coverage_progress(&run_dir.join("metrics.json"))?;
         if progress.iter().any(|p| p.segment != "end") {
-            let path = out_dir.join("coverage-progress.svg");
-            let mut svg = String::new();
-            {
-                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-                coverage_map::draw_progress(&root, &data, &progress, &prefix)
-                    .and_then(|()| Ok(root.present()?))
-                    .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-            }
-            write_atomic(&path, svg.as_bytes())?;
-            written.push(path);
-            let path = out_dir.join("coverage-progress.png");
-            let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
-            {
-                let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
-                coverage_map::draw_progress(&root, &data, &progress, &prefix)
-                    .and_then(|()| Ok(root.present()?))
-                    .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-            }
-            let png =
-                encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-            write_atomic(&path, &png)?;
-            written.push(path);
+            let picture = coverage_map::ProgressPicture { data: &data, progress: &progress, prefix: &prefix };
+            written.extend(write_svg_and_png(&picture, size, out_dir, "coverage-progress")?.0);
         }
     }
     Ok(written)
@@ -273,6 +212,54 @@ fn register_font() -> Result<&'static ab_glyph::FontRef<'static>, PlotError> {
         })
         .as_ref()
         .ok_or(PlotError::Font { name: "DejaVuSans.ttf" })
+}
+
+/// A picture that plotters can draw on any backend, so that it can be written both as SVG and
+/// as PNG ([`write_svg_and_png`]).
+pub trait Picture {
+    /// Draws the picture on `root`, the whole drawing area.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `picture` at `size` (pixels) into `<dir>/<stem>.svg`, then into `<dir>/<stem>.png`
+/// (its text in the embedded font), each written under a hidden temporary name and renamed
+/// when complete; returns their paths (SVG first) and the PNG's bytes. `dir` must exist.
+pub fn write_svg_and_png(
+    picture: &impl Picture,
+    size: (u32, u32),
+    dir: &Path,
+    stem: &str,
+) -> Result<([PathBuf; 2], Vec<u8>), PlotError> {
+    let font = register_font()?;
+    let svg_path = dir.join(format!("{stem}.svg"));
+    let mut svg = String::new();
+    drawn(picture, &svg_path, &SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+    write_atomic(&svg_path, svg.as_bytes())?;
+    drop(svg);
+
+    let png_path = dir.join(format!("{stem}.png"));
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    drawn(picture, &png_path, &raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area())?;
+    let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: png_path.clone(), source })?;
+    write_atomic(&png_path, &png)?;
+    Ok(([svg_path, png_path], png))
+}
+
+/// Draws `picture` on `root` and presents it; a failure names `path`, the file it was for.
+fn drawn<DB: DrawingBackend>(
+    picture: &impl Picture,
+    path: &Path,
+    root: &DrawingArea<DB, Shift>,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    picture
+        .draw(root)
+        .and_then(|()| Ok(root.present()?))
+        .map_err(|source| PlotError::Draw { path: path.to_path_buf(), source })
 }
 
 /// An 8-bit RGB image as PNG bytes.

@@ -20,7 +20,6 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::{IntoDrawingArea, SVGBackend};
 use swath_sim::record::{RunError, run_to_dir};
 use swath_sim::scenario::{self, ScenarioError};
 
@@ -29,7 +28,7 @@ use crate::error::PlotError;
 use crate::figures::{self, Figure};
 use crate::peaks::{self, Track};
 use crate::report::{self, CaseReport, FigureEntry};
-use crate::{PlotOptions, encode_png, raster, register_font, write_atomic};
+use crate::{PlotOptions, write_atomic, write_svg_and_png};
 
 /// One of the paper's simulated cases.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -228,26 +227,6 @@ fn write_figure(
     opts: &PlotOptions,
     prefix: &str,
 ) -> Result<Vec<u8>, PlotError> {
-    let font = register_font()?;
-    let size = (opts.width, opts.height);
-    let path = dir.join(format!("{stem}.svg"));
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        figures::draw(figure, &root, data, Some(prefix))
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-    }
-    write_atomic(&path, svg.as_bytes())?;
-    let path = dir.join(format!("{stem}.png"));
-    let mut rgb = vec![0u8; opts.width as usize * opts.height as usize * 3];
-    {
-        let root = raster::TextBitmap::new(&mut rgb, size, font.clone()).into_drawing_area();
-        figures::draw(figure, &root, data, Some(prefix))
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-    }
-    let png = encode_png(&rgb, size).map_err(|source| PlotError::Draw { path: path.clone(), source })?;
-    write_atomic(&path, &png)?;
-    Ok(png)
+    let picture = figures::RunFigure { figure, data, prefix: Some(prefix) };
+    Ok(write_svg_and_png(&picture, (opts.width, opts.height), dir, stem)?.1)
 }

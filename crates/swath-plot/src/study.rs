@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::draw::{DrawResult, Theme, draw_centred_lines, robot_color, sane_range, wrap};
-use crate::{PlotError, encode_png, raster, register_font, write_atomic};
+use crate::{Picture, PlotError, write_svg_and_png};
 
 /// One curve of a line panel.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,31 +85,18 @@ pub fn write_study_figure(
     out_dir: &Path,
     stem: &str,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let font = register_font()?;
     std::fs::create_dir_all(out_dir)
         .map_err(|source| PlotError::Io { path: out_dir.to_path_buf(), source })?;
-    let svg_path = out_dir.join(format!("{stem}.svg"));
-    let mut svg = String::new();
+    Ok(write_svg_and_png(figure, figure.size, out_dir, stem)?.0.into())
+}
+
+impl Picture for StudyFigure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
     {
-        let root = SVGBackend::with_string(&mut svg, figure.size).into_drawing_area();
-        draw(&root, figure)
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|source| PlotError::Draw { path: svg_path.clone(), source })?;
+        draw(root, self)
     }
-    write_atomic(&svg_path, svg.as_bytes())?;
-    let png_path = out_dir.join(format!("{stem}.png"));
-    let (w, h) = figure.size;
-    let mut rgb = vec![0u8; w as usize * h as usize * 3];
-    {
-        let root = raster::TextBitmap::new(&mut rgb, figure.size, font.clone()).into_drawing_area();
-        draw(&root, figure)
-            .and_then(|()| Ok(root.present()?))
-            .map_err(|source| PlotError::Draw { path: png_path.clone(), source })?;
-    }
-    let png =
-        encode_png(&rgb, figure.size).map_err(|source| PlotError::Draw { path: png_path.clone(), source })?;
-    write_atomic(&png_path, &png)?;
-    Ok(vec![svg_path, png_path])
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &StudyFigure) -> DrawResult

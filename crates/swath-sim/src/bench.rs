@@ -101,13 +101,13 @@ impl BenchError {
     /// Whether the error is the caller's choice of size or folder (not a failure of the
     /// measurement itself).
     pub fn is_bad_input(&self) -> bool {
-        match self {
+        matches!(
+            self,
             BenchError::BadSize { .. }
-            | BenchError::NoRecording { .. }
-            | BenchError::NotARecording(_)
-            | BenchError::Unnamed(_) => true,
-            _ => false,
-        }
+                | BenchError::NoRecording { .. }
+                | BenchError::NotARecording(_)
+                | BenchError::Unnamed(_)
+        )
     }
 }
 
