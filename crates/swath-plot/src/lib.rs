@@ -225,13 +225,15 @@ pub trait Picture {
 
 /// Draws `picture` at `size` (pixels) into `<dir>/<stem>.svg`, then into `<dir>/<stem>.png`
 /// (its text in the embedded font), each written under a hidden temporary name and renamed
-/// when complete; returns their paths (SVG first) and the PNG's bytes. `dir` must exist.
+/// when complete; returns their paths (SVG first) and the PNG's bytes. `dir` must exist; a
+/// width or height outside [`MIN_SIZE`]`..=`[`MAX_SIZE`] (as [`PlotOptions`] allows) is refused.
 pub fn write_svg_and_png(
     picture: &impl Picture,
     size: (u32, u32),
     dir: &Path,
     stem: &str,
 ) -> Result<([PathBuf; 2], Vec<u8>), PlotError> {
+    PlotOptions { width: size.0, height: size.1, ..PlotOptions::default() }.validate()?;
     let font = register_font()?;
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();

@@ -372,3 +372,52 @@ fn regression_retraced_paths_are_not_hollow() {
     assert!(once > 2000, "{once} black pixels for one lap");
     assert!(twice as f64 >= 0.9 * once as f64, "one lap {once}, two laps {twice} black pixels");
 }
+
+/// A picture of one filled rectangle, for `write_svg_and_png`.
+struct Square;
+
+impl swath_plot::Picture for Square {
+    fn draw<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    ) -> swath_plot::DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        use plotters::prelude::*;
+        root.fill(&WHITE)?;
+        root.draw(&Rectangle::new([(10, 10), (110, 60)], RED.filled()))?;
+        Ok(())
+    }
+}
+
+/// `write_svg_and_png` writes the picture twice, at the size asked, and nothing else; it refuses
+/// a size that `PlotOptions` would, naming the field, before writing anything.
+#[test]
+fn a_picture_is_written_as_svg_and_png() {
+    let tmp = tempfile::tempdir().expect("temp dir");
+    let ([svg, png], bytes) =
+        swath_plot::write_svg_and_png(&Square, (400, 330), tmp.path(), "square").unwrap();
+    assert_eq!(
+        (svg.file_name().unwrap(), png.file_name().unwrap()),
+        ("square.svg".as_ref(), "square.png".as_ref())
+    );
+    assert_eq!(fs::read(&png).unwrap(), bytes);
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut rgb = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut rgb).unwrap();
+    assert_eq!((info.width, info.height), (400, 330));
+    // The rectangle's inside is red, the rest white.
+    let at = |x: usize, y: usize| &rgb[3 * (y * 400 + x)..3 * (y * 400 + x) + 3];
+    assert_eq!((at(50, 30), at(200, 200)), (&[255, 0, 0][..], &[255, 255, 255][..]));
+    let svg_text = fs::read_to_string(&svg).unwrap();
+    assert!(roxmltree::Document::parse(&svg_text).unwrap().descendants().any(|n| n.has_tag_name("rect")));
+    let mut names: Vec<_> = fs::read_dir(tmp.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    names.sort();
+    assert_eq!(names, ["square.png", "square.svg"]);
+
+    let refused = swath_plot::write_svg_and_png(&Square, (100, 330), tmp.path(), "small");
+    assert!(matches!(refused, Err(PlotError::Option { field: "width", .. })), "{refused:?}");
+    assert!(!tmp.path().join("small.svg").exists());
+}
