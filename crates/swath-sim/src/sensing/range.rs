@@ -1705,8 +1705,9 @@ mod tests {
             ring_reads_the_casts(&world, &mounts, params, Pose::new(0.0, 0.0, phi))?;
         }
 
-        /// A ring given its bodies one by one (`measure_listed`) reads what it reads among them
-        /// as a world (`measure`), bit for bit: centred or on the rim, one ray or cones, with a
+        /// A ring given its bodies one by one (`measure_listed`) reads what each of its sensors
+        /// reads on its own among them as a world (`RangeFinder::measure`, which no ring's
+        /// batch takes part in), bit for bit: centred or on the rim, one ray or cones, with a
         /// wall or without, seeing robots or not.
         #[test]
         fn listed_bodies_read_as_a_world(
@@ -1734,7 +1735,9 @@ mod tests {
             let pose = Pose::new(centre.0, centre.1, phi);
             let mut ring = RangeRing::new(&spec, 3, 2);
             let mut listed = ring.clone();
-            let expected = ring.measure(&RayWorld { wall, bodies: &bodies, skip: None }, pose).to_vec();
+            let world = RayWorld { wall, bodies: &bodies, skip: None };
+            let expected: Vec<_> =
+                ring.sensors.iter().zip(&mut ring.rngs).map(|(sensor, rng)| sensor.measure(&world, pose, rng)).collect();
             let got = listed.measure_listed(&mut RingScratch::default(), wall, pose, |list| {
                 for &(c, r) in &bodies {
                     list.push(c, r);
