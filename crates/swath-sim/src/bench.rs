@@ -86,12 +86,15 @@ pub enum BenchError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The recording's folder exists and is not a previous recording (a file, or a folder
-    /// with files but no `trajectory.csv`): it is left as it is ([`run_recording`]).
+    /// The recording's folder exists and is not a previous recording (it has files but no
+    /// `trajectory.csv`): it is left as it is ([`run_recording`]).
     #[error(
         "{0}: exists and is not a bench recording (no trajectory.csv); choose another --record or remove it"
     )]
     NotARecording(PathBuf),
+    /// The recording's path is a file ([`run_recording`]): it is left as it is.
+    #[error("{0}: is a file, not a folder; a recording is a folder: choose another --record")]
+    RecordingIsAFile(PathBuf),
     /// The recording's folder names no folder of its own ([`write_dir_atomic`]).
     #[error(transparent)]
     Unnamed(#[from] UnnamedFolder),
@@ -106,6 +109,7 @@ impl BenchError {
             BenchError::BadSize { .. }
                 | BenchError::NoRecording { .. }
                 | BenchError::NotARecording(_)
+                | BenchError::RecordingIsAFile(_)
                 | BenchError::Unnamed(_)
         )
     }
@@ -343,8 +347,8 @@ initial_offsets = [[0.3, -0.2, 0.1]]
 ///
 /// The files are written into a hidden sibling folder and renamed to `dir` once complete, so
 /// a failed run leaves `dir` as it was. An existing `dir` is replaced only if it is empty or
-/// holds a previous recording (a `trajectory.csv`); else [`BenchError::NotARecording`], before
-/// anything runs.
+/// holds a previous recording (a `trajectory.csv`); else [`BenchError::NotARecording`] (or
+/// [`BenchError::RecordingIsAFile`] for a file), before anything runs.
 pub fn run_recording(
     workload: Workload,
     size: Size,
@@ -358,7 +362,7 @@ pub fn run_recording(
         return run(workload, size, threads);
     }
     if dir.is_file() {
-        return Err(BenchError::NotARecording(dir.to_path_buf()));
+        return Err(BenchError::RecordingIsAFile(dir.to_path_buf()));
     }
     if dir.exists() {
         let io = |source| BenchError::Io { path: dir.to_path_buf(), source };
@@ -735,6 +739,30 @@ mod tests {
             run_recording(Workload::W3, size, 1, dir.path()),
             Err(BenchError::NoRecording { workload: "W3" })
         ));
+    }
+
+    /// A recording's path that is a file, or a folder of other files, is refused before W2
+    /// runs, each by its own error, and left as it was.
+    #[test]
+    fn recordings_replace_nothing_but_recordings() {
+        let root = tempfile::tempdir().unwrap();
+        let size = Size { steps: 10, count: 1 };
+        let file = root.path().join("afile");
+        std::fs::write(&file, "kept").unwrap();
+        let refused = run_recording(Workload::W2, size, 1, &file);
+        assert!(
+            matches!(&refused, Err(e @ BenchError::RecordingIsAFile(p)) if p == &file && e.is_bad_input())
+        );
+        assert!(refused.unwrap_err().to_string().contains("is a file, not a folder"));
+        let folder = root.path().join("precious");
+        std::fs::create_dir(&folder).unwrap();
+        std::fs::write(folder.join("notes.txt"), "kept").unwrap();
+        let refused = run_recording(Workload::W2, size, 1, &folder);
+        assert!(
+            matches!(&refused, Err(e @ BenchError::NotARecording(p)) if p == &folder && e.is_bad_input())
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "kept");
+        assert_eq!(std::fs::read_to_string(folder.join("notes.txt")).unwrap(), "kept");
     }
 
     #[test]
