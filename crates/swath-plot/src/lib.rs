@@ -88,18 +88,24 @@ impl Default for PlotOptions {
 
 impl PlotOptions {
     fn validate(&self) -> Result<(), PlotError> {
-        for (field, value) in [("width", self.width), ("height", self.height)] {
-            if !(MIN_SIZE..=MAX_SIZE).contains(&value) {
-                return Err(PlotError::Option {
-                    field,
-                    value: value.into(),
-                    min: MIN_SIZE.into(),
-                    max: MAX_SIZE.into(),
-                });
-            }
-        }
-        Ok(())
+        check_size((self.width, self.height))
     }
+}
+
+/// A figure's `(width, height)` in [`MIN_SIZE`]..=[`MAX_SIZE`] pixels, else the error naming
+/// the first out of range.
+fn check_size((width, height): (u32, u32)) -> Result<(), PlotError> {
+    for (field, value) in [("width", width), ("height", height)] {
+        if !(MIN_SIZE..=MAX_SIZE).contains(&value) {
+            return Err(PlotError::Option {
+                field,
+                value: value.into(),
+                min: MIN_SIZE.into(),
+                max: MAX_SIZE.into(),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Reads the run folder `run_dir` and writes every [`Figure`] into `out_dir` (created if
@@ -233,7 +239,7 @@ pub fn write_svg_and_png(
     dir: &Path,
     stem: &str,
 ) -> Result<([PathBuf; 2], Vec<u8>), PlotError> {
-    PlotOptions { width: size.0, height: size.1, ..PlotOptions::default() }.validate()?;
+    check_size(size)?;
     let font = register_font()?;
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();

@@ -361,6 +361,19 @@ pub fn run_recording(
     if size.steps == 0 || size.count == 0 || size.count > W2_MAX_FORMATIONS {
         return run(workload, size, threads);
     }
+    check_recording_folder(dir)?;
+    write_dir_atomic(
+        dir,
+        |path, source| BenchError::Io { path, source },
+        |partial| w2(size, threads, Some(partial)),
+    )
+}
+
+/// Whether [`run_recording`] may write its recording at `dir`: a path not there yet, an empty
+/// folder or a previous recording (a `trajectory.csv`); else [`BenchError::RecordingIsAFile`]
+/// or [`BenchError::NotARecording`] (or the error of reading the folder). `swath bench` asks
+/// it before anything runs.
+pub fn check_recording_folder(dir: &Path) -> Result<(), BenchError> {
     if dir.is_file() {
         return Err(BenchError::RecordingIsAFile(dir.to_path_buf()));
     }
@@ -371,11 +384,7 @@ pub fn run_recording(
             return Err(BenchError::NotARecording(dir.to_path_buf()));
         }
     }
-    write_dir_atomic(
-        dir,
-        |path, source| BenchError::Io { path, source },
-        |partial| w2(size, threads, Some(partial)),
-    )
+    Ok(())
 }
 
 /// W2's crowd: formations `0..count` of [`w2_formation`] (at most [`W2_MAX_FORMATIONS`]) in

@@ -88,11 +88,8 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
             bench::W2_MAX_FORMATIONS
         );
     }
-    if let Some(dir) = &args.record
-        && dir.exists()
-        && !dir.is_dir()
-    {
-        bad_flag!("--record {}: is a file, not a folder", dir.display());
+    if let Some(dir) = &args.record {
+        bench::check_recording_folder(dir)?;
     }
     check_out(&args.out)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -239,7 +236,8 @@ fn figure_json(f: &Figure, cores: usize) -> serde_json::Result<Value> {
 /// file in a folder that does not exist.
 fn check_out(path: &Path) -> Result<(), BadFlag> {
     let bad = |why: String| Err(BadFlag(format!("--out {}: {why}", path.display())));
-    if path.as_os_str().is_empty() || path.file_name().is_none() {
+    // An empty path has no file name either.
+    if path.file_name().is_none() {
         return bad("names no file; give a file name such as bench.json".into());
     }
     if path.is_dir() {
