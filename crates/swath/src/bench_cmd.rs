@@ -1,9 +1,10 @@
 //! `swath bench`: the workloads of `swath_sim::bench`, printed and written to `bench.json`.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{Value, json};
 use swath_sim::bench::{self, Figure, Workload};
 
@@ -13,8 +14,10 @@ pub struct BenchArgs {
     /// W1, W2, W3, W4 or all.
     #[arg(long, default_value = "all", ignore_case = true, value_parser = ["W1", "W2", "W3", "W4", "all"])]
     workload: String,
-    /// Threads of the parallel workloads (W2–W4), or a list such as 1,2 to run each count in
-    /// turn; W1 always runs on one.
+    /// Threads of the parallel workloads (W2–W4), or a list such as 1,2: each round of runs
+    /// then takes the counts in turn, and the scaling from the first count to each other (the
+    /// median over the rounds of a run's speed over the first count's run just before) is
+    /// printed and written. W1 always runs on one.
     #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u32).range(1..=1024))]
     threads: Vec<u32>,
     /// Control steps of each simulation (default: the size of each workload).
@@ -95,48 +98,61 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     writeln!(out, "swath bench on {cores} cores ({})", cpu_model().unwrap_or_else(|| "unknown CPU".into()))?;
     let mut figures = Vec::new();
-    for w in workloads {
-        let mut size = if args.quick { w.quick_size() } else { w.full_size() };
-        if let Some(steps) = args.steps {
-            size.steps = steps;
-        }
-        if let (Some(count), true) = (args.count, w.is_parallel()) {
-            size.count = count as usize;
-        }
-        let mut threads: Vec<usize> =
-            if w.is_parallel() { args.threads.iter().map(|&n| n as usize).collect() } else { vec![1] };
-        threads.dedup();
-        let repeat = args.repeat.unwrap_or(if w == Workload::W1 { W1_REPEAT } else { 1 });
-        for n in threads {
-            let mut runs = Vec::new();
-            for _ in 0..repeat {
+    let mut scalings = Vec::new();
+    let plans: Vec<Plan> = workloads.into_iter().map(|w| Plan::of(w, &args)).collect();
+    let progress = Progress::new(plans.iter().map(|p| u64::from(p.repeat) * p.threads.len() as u64).sum());
+    for plan in plans {
+        let w = plan.workload;
+        // Round by round, every thread count in turn: a scaling is the median of ratios of
+        // runs made back to back, so the machine's slow swings cancel in it.
+        let mut runs: Vec<Vec<Figure>> = vec![Vec::new(); plan.threads.len()];
+        for _ in 0..plan.repeat {
+            for (i, &n) in plan.threads.iter().enumerate() {
+                progress.running(w, n);
                 let figure = match &args.record {
-                    Some(dir) => bench::run_recording(w, size, n, dir),
-                    None => bench::run(w, size, n),
+                    Some(dir) => bench::run_recording(w, plan.size, n, dir),
+                    None => bench::run(w, plan.size, n),
                 }
                 .with_context(|| format!("benchmark {}", w.name()))?;
-                if let Some(first) = runs.first().filter(|f: &&Figure| f.digest != figure.digest) {
-                    bail!(
-                        "benchmark {} on {n} threads: runs gave digests {:016x} and {:016x}: the results are not deterministic",
-                        w.name(),
-                        first.digest,
-                        figure.digest
-                    );
+                check_digest(&figure, runs.iter().flatten())?;
+                runs[i].push(figure);
+                progress.ran();
+            }
+        }
+        let base = rates(&runs[0]);
+        let plan_scalings: Vec<Scaling> = plan
+            .threads
+            .iter()
+            .zip(&runs)
+            .skip(1)
+            .map(|(&to, on_to)| Scaling {
+                workload: w,
+                from: plan.threads[0],
+                to,
+                ratios: Spread::of(base.iter().zip(rates(on_to)).map(|(b, r)| r / b).collect()),
+            })
+            .collect();
+        for on_n in runs {
+            let repeated = Repeated::of(on_n);
+            progress.suspend(|| -> std::io::Result<()> {
+                print_figure(out, &repeated.median, cores)?;
+                if repeated.rates.count > 1 {
+                    writeln!(
+                        out,
+                        "    median of {} runs; range {:.3e}–{:.3e} robot-steps/s",
+                        repeated.rates.count, repeated.rates.min, repeated.rates.max
+                    )?;
                 }
-                runs.push(figure);
-            }
-            let repeated = Repeated::of(runs);
-            print_figure(out, &repeated.median, cores)?;
-            if repeat > 1 {
-                writeln!(
-                    out,
-                    "    median of {repeat} runs; range {:.3e}–{:.3e} robot-steps/s",
-                    repeated.slowest, repeated.fastest
-                )?;
-            }
+                Ok(())
+            })?;
             figures.push(repeated);
         }
+        for s in &plan_scalings {
+            progress.suspend(|| print_scaling(out, s))?;
+        }
+        scalings.extend(plan_scalings);
     }
+    progress.finish();
     let peak = bench::peak_resident_bytes();
     let peak_text = peak.map_or_else(|| "unknown".to_string(), |b| format!("{:.1} MB", b as f64 / 1e6));
     writeln!(out, "peak resident memory of the whole bench process (VmHWM): {peak_text}")?;
@@ -157,6 +173,7 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
         "peak_resident_bytes": peak,
         "peak_resident": peak_text,
         "figures": figures.iter().map(|f| repeated_json(f, cores)).collect::<Result<Vec<_>, _>>()?,
+        "scalings": scalings.iter().map(scaling_json).collect::<Vec<_>>(),
     });
     let mut text = serde_json::to_string_pretty(&report)?;
     text.push('\n');
@@ -173,10 +190,9 @@ fn print_figure(out: &mut impl Write, f: &Figure, cores: usize) -> std::io::Resu
     };
     writeln!(
         out,
-        "{}  {} thread{} of {cores} cores  {} × {} robots × {} steps: {:.3e} robot-steps/s{per_run}  ({:.3} s, setup {:.3} s; digest {:016x})\n    {}",
+        "{}  {} of {cores} cores  {} × {} robots × {} steps: {:.3e} robot-steps/s{per_run}  ({:.3} s, setup {:.3} s; digest {:016x})\n    {}",
         f.workload.name(),
-        f.threads,
-        if f.threads == 1 { "" } else { "s" },
+        threads_text(f.threads),
         f.simulations,
         f.robots / f.simulations.max(1),
         f.steps,
@@ -188,23 +204,185 @@ fn print_figure(out: &mut impl Write, f: &Figure, cores: usize) -> std::io::Resu
     )
 }
 
+/// What `swath bench` runs of one workload: its size, thread counts (each once, in the order
+/// given) and runs of each.
+struct Plan {
+    workload: Workload,
+    size: bench::Size,
+    threads: Vec<usize>,
+    repeat: u32,
+}
+
+impl Plan {
+    fn of(workload: Workload, args: &BenchArgs) -> Plan {
+        let mut size = if args.quick { workload.quick_size() } else { workload.full_size() };
+        if let Some(steps) = args.steps {
+            size.steps = steps;
+        }
+        if let (Some(count), true) = (args.count, workload.is_parallel()) {
+            size.count = count as usize;
+        }
+        let mut threads = Vec::new();
+        if workload.is_parallel() {
+            for n in args.threads.iter().map(|&n| n as usize) {
+                if !threads.contains(&n) {
+                    threads.push(n);
+                }
+            }
+        } else {
+            threads.push(1);
+        }
+        let repeat = args.repeat.unwrap_or(if workload == Workload::W1 { W1_REPEAT } else { 1 });
+        Plan { workload, size, threads, repeat }
+    }
+}
+
+/// Refuses `figure` when an earlier run of its workload gave another digest: on as many
+/// threads, the results are not deterministic; on another count, they depend on it.
+fn check_digest<'a>(figure: &Figure, earlier: impl IntoIterator<Item = &'a Figure>) -> anyhow::Result<()> {
+    let Some(other) = earlier.into_iter().find(|f| f.digest != figure.digest) else { return Ok(()) };
+    let name = figure.workload.name();
+    if other.threads == figure.threads {
+        bail!(
+            "benchmark {name} on {}: runs gave digests {:016x} and {:016x}: the results are not deterministic",
+            threads_text(figure.threads),
+            other.digest,
+            figure.digest
+        );
+    }
+    bail!(
+        "benchmark {name}: {} gave digest {:016x} and {} gave {:016x}: the results depend on the thread count",
+        threads_text(other.threads),
+        other.digest,
+        threads_text(figure.threads),
+        figure.digest
+    )
+}
+
+/// "1 thread", "2 threads".
+fn threads_text(n: usize) -> String {
+    format!("{n} thread{}", if n == 1 { "" } else { "s" })
+}
+
+/// The robot-steps/s of `runs`, in the order they ran.
+fn rates(runs: &[Figure]) -> Vec<f64> {
+    runs.iter().map(Figure::robot_steps_per_second).collect()
+}
+
+/// The median (the upper one of an even count) and the range of some values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Spread {
+    median: f64,
+    min: f64,
+    max: f64,
+    count: usize,
+}
+
+impl Spread {
+    /// Of at least one value (`--repeat` is at least 1); NaN for none.
+    fn of(mut values: Vec<f64>) -> Spread {
+        values.sort_by(f64::total_cmp);
+        let at = |i: Option<usize>| i.and_then(|i| values.get(i)).copied().unwrap_or(f64::NAN);
+        let count = values.len();
+        Spread { median: at(Some(count / 2)), min: at(Some(0)), max: at(count.checked_sub(1)), count }
+    }
+}
+
 /// The runs of one figure ([`BenchArgs::repeat`]): the median run (the upper one of an even
-/// count) and the range of their robot-steps/s.
+/// count) and the spread of their robot-steps/s.
 struct Repeated {
     median: Figure,
-    runs: usize,
-    slowest: f64,
-    fastest: f64,
+    rates: Spread,
 }
 
 impl Repeated {
     /// From at least one run (`--repeat` is at least 1).
     fn of(mut runs: Vec<Figure>) -> Repeated {
+        let rates = Spread::of(rates(&runs));
         runs.sort_by(|a, b| a.robot_steps_per_second().total_cmp(&b.robot_steps_per_second()));
-        let count = runs.len();
-        let (slowest, fastest) = (runs[0].robot_steps_per_second(), runs[count - 1].robot_steps_per_second());
-        let median = runs.swap_remove(count / 2);
-        Repeated { median, runs: count, slowest, fastest }
+        let median = runs.swap_remove(runs.len() / 2);
+        Repeated { median, rates }
+    }
+}
+
+/// How much faster a workload ran on `to` threads than on `from`: the spread, over the
+/// rounds, of the ratio of a round's two runs (made back to back).
+struct Scaling {
+    workload: Workload,
+    from: usize,
+    to: usize,
+    ratios: Spread,
+}
+
+fn print_scaling(out: &mut impl Write, s: &Scaling) -> std::io::Result<()> {
+    let r = &s.ratios;
+    let how = if r.count > 1 {
+        format!(
+            "the median of {} rounds, each a run on {} and on {} back to back; range {:.2}–{:.2}×",
+            r.count,
+            threads_text(s.from),
+            threads_text(s.to),
+            r.min,
+            r.max
+        )
+    } else {
+        "one run of each, back to back".to_string()
+    };
+    writeln!(out, "{}  scaling {} → {} threads: {:.2}×  ({how})", s.workload.name(), s.from, s.to, r.median)
+}
+
+fn scaling_json(s: &Scaling) -> Value {
+    json!({
+        "workload": s.workload.name(),
+        "from_threads": s.from,
+        "to_threads": s.to,
+        "rounds": s.ratios.count,
+        "scaling": s.ratios.median,
+        "scaling_min": s.ratios.min,
+        "scaling_max": s.ratios.max,
+    })
+}
+
+/// A progress bar of the runs on stderr at a terminal; nothing otherwise. It is drawn only
+/// when a run ends (no ticking thread to share the cores with the runs).
+struct Progress(Option<ProgressBar>);
+
+impl Progress {
+    fn new(runs: u64) -> Progress {
+        Progress(std::io::stderr().is_terminal().then(|| {
+            let bar = ProgressBar::with_draw_target(Some(runs), ProgressDrawTarget::stderr());
+            let style =
+                ProgressStyle::with_template("bench [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {msg}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar());
+            bar.set_style(style);
+            bar
+        }))
+    }
+
+    fn running(&self, w: Workload, threads: usize) {
+        if let Some(bar) = &self.0 {
+            bar.set_message(format!("{} on {}", w.name(), threads_text(threads)));
+        }
+    }
+
+    fn ran(&self) {
+        if let Some(bar) = &self.0 {
+            bar.inc(1);
+        }
+    }
+
+    /// Runs `f` (which prints) with the bar hidden.
+    fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
+        match &self.0 {
+            Some(bar) => bar.suspend(f),
+            None => f(),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.0 {
+            bar.finish_and_clear();
+        }
     }
 }
 
@@ -212,9 +390,9 @@ impl Repeated {
 fn repeated_json(r: &Repeated, cores: usize) -> serde_json::Result<Value> {
     let mut v = figure_json(&r.median, cores)?;
     if let Value::Object(map) = &mut v {
-        map.insert("repeat".into(), r.runs.into());
-        map.insert("robot_steps_per_second_min".into(), r.slowest.into());
-        map.insert("robot_steps_per_second_max".into(), r.fastest.into());
+        map.insert("repeat".into(), r.rates.count.into());
+        map.insert("robot_steps_per_second_min".into(), r.rates.min.into());
+        map.insert("robot_steps_per_second_max".into(), r.rates.max.into());
     }
     Ok(v)
 }
@@ -315,6 +493,79 @@ mod tests {
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record runs W2 once"), "{e:#}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// `--threads 1,2`: a scaling line and a `scalings` entry; with one round it is the ratio
+    /// of the two figures exactly, with more the median of the rounds' ratios, inside their range.
+    #[test]
+    fn threads_in_turn_give_the_scaling() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("bench.json");
+        for repeat in [1, 3] {
+            let args = BenchArgs {
+                threads: vec![1, 2, 1],
+                steps: Some(5),
+                count: Some(4),
+                repeat: Some(repeat),
+                ..small("W3", out.clone())
+            };
+            let mut text = Vec::new();
+            run(args, &mut text).unwrap();
+            let text = String::from_utf8(text).unwrap();
+            assert_eq!(text.matches("W3  scaling 1 → 2 threads: ").count(), 1, "{text}");
+            let v: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+            let figures = v["figures"].as_array().unwrap();
+            assert_eq!(figures.len(), 2, "one figure a thread count: {v}");
+            let s = &v["scalings"][0];
+            assert_eq!(
+                (s["workload"].as_str(), s["from_threads"].as_u64(), s["to_threads"].as_u64()),
+                (Some("W3"), Some(1), Some(2))
+            );
+            assert_eq!(s["rounds"], repeat);
+            let rate = |f: &Value| f["robot_steps_per_second"].as_f64().unwrap();
+            let (lo, mid, hi) = (
+                s["scaling_min"].as_f64().unwrap(),
+                s["scaling"].as_f64().unwrap(),
+                s["scaling_max"].as_f64().unwrap(),
+            );
+            if repeat == 1 {
+                assert!(text.contains("(one run of each, back to back)"), "{text}");
+                assert_eq!(mid, rate(&figures[1]) / rate(&figures[0]));
+                assert_eq!((lo, hi), (mid, mid));
+            } else {
+                assert!(
+                    text.contains("the median of 3 rounds, each a run on 1 thread and on 2 threads"),
+                    "{text}"
+                );
+                assert!(lo <= mid && mid <= hi, "{lo} {mid} {hi}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_spread_is_the_upper_median_and_the_range() {
+        let s = Spread::of(vec![3.0, 1.0, 5.0, 2.0]);
+        assert_eq!(s, Spread { median: 3.0, min: 1.0, max: 5.0, count: 4 });
+        assert_eq!(Spread::of(vec![2.5]), Spread { median: 2.5, min: 2.5, max: 2.5, count: 1 });
+        let none = Spread::of(Vec::new());
+        assert!(none.median.is_nan() && none.min.is_nan() && none.max.is_nan() && none.count == 0);
+    }
+
+    #[test]
+    fn digests_must_agree_across_runs_and_thread_counts() {
+        let f = bench::run(Workload::W3, bench::Size { steps: 3, count: 2 }, 1).unwrap();
+        let same = Figure { threads: 2, ..f.clone() };
+        check_digest(&f, [&f, &same]).unwrap();
+        let other = Figure { digest: f.digest ^ 1, ..f.clone() };
+        let e = check_digest(&other, [&f]).unwrap_err().to_string();
+        assert!(e.contains("W3 on 1 thread: runs gave digests") && e.contains("not deterministic"), "{e}");
+        let e = check_digest(&Figure { threads: 2, ..other }, [&f]).unwrap_err().to_string();
+        assert!(
+            e.contains("1 thread gave digest")
+                && e.contains("2 threads gave")
+                && e.contains("depend on the thread count"),
+            "{e}"
+        );
     }
 
     #[test]
