@@ -66,6 +66,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
 use rayon::prelude::*;
 use serde::Serialize;
 use swath_core::math::{Pose, Vec2};
@@ -407,6 +411,9 @@ impl Crowd {
                 m.moved = m.formation.advance(wall, &mut m.move_log);
             }
         });
+        // Until this period ends, the pool's other threads spin rather than sleep: the next
+        // parallel phase starts without waiting for them to wake.
+        let _awake = KeepAwake::new();
         first_error(&mut self.members, |m| &mut m.controlled)?;
         replay(&mut self.members, |m| &mut m.log, observer)?;
 
@@ -647,15 +654,80 @@ impl Crowd {
 /// Runs `task` on every member: in parallel on the current rayon pool when it has more than one
 /// thread, else in order, stopping after a control error (the moves of the others still run
 /// when one move fails, so that the observer's view of the period is whole, as in parallel).
+///
+/// In parallel, each member is a job of its own (`with_max_len(1)`): rayon's own split leaves
+/// pieces of up to a quarter of the members, and a thread that has finished its pieces waits
+/// for the other's last one (W2 on 2 threads lost 45 µs of its 260 µs periods so; see
+/// BENCHMARKS.md, "Thirteenth pass"). A job costs far less than a formation's period.
 fn for_each_member(members: &mut [Member], task: impl Fn(&mut Member) + Sync) {
     if rayon::current_num_threads() > 1 {
-        members.par_iter_mut().for_each(&task);
+        members.par_iter_mut().with_max_len(1).for_each(&task);
     } else {
         for m in members.iter_mut() {
             task(m);
             if m.controlled.is_err() {
                 break;
             }
+        }
+    }
+}
+
+/// Keeps the current rayon pool's other threads awake while it lives: each spins on a job of
+/// its own until it is dropped, for at most [`KeepAwake::LONGEST`].
+///
+/// Between two parallel phases a crowd's period has a serial part (events, the snapshot,
+/// contacts: about 9 µs for W2's 1 000 robots). A rayon thread that finds no work soon
+/// sleeps, and on a virtual machine waking it takes tens of microseconds, during which the
+/// next phase runs on one thread (W2's periods on 2 threads: 15 µs idle with this, 32 µs
+/// without; BENCHMARKS.md, "Thirteenth pass"). Spinning costs the pool's threads only the
+/// serial part, which they could not have shared; the bound stops a thread spinning through
+/// an observer's slow write. (Crowds stepped side by side on one pool may lend each other a
+/// spinner, which then holds its thread for as long, at most the bound, each period.)
+struct KeepAwake {
+    /// Set when the serial part is over; `None` when no other thread would spin.
+    over: Option<Arc<AtomicBool>>,
+}
+
+impl KeepAwake {
+    /// The longest a thread spins.
+    const LONGEST: Duration = Duration::from_micros(200);
+
+    fn new() -> KeepAwake {
+        let others = spinners(rayon::current_num_threads(), rayon::current_thread_index().is_some());
+        if others == 0 {
+            return KeepAwake { over: None };
+        }
+        let over = Arc::new(AtomicBool::new(false));
+        for _ in 0..others {
+            let over = Arc::clone(&over);
+            rayon::spawn(move || spin_until(&over, Self::LONGEST));
+        }
+        KeepAwake { over: Some(over) }
+    }
+}
+
+/// Threads of a pool of `threads` to keep awake: none when it has one (a crowd's periods then
+/// run in order), else all but the one running the serial part when it is `inside` the pool.
+fn spinners(threads: usize, inside: bool) -> usize {
+    if threads == 1 { 0 } else { threads - usize::from(inside) }
+}
+
+/// Spins until `over` is set or `longest` has passed.
+fn spin_until(over: &AtomicBool, longest: Duration) {
+    let start = Instant::now();
+    // The clock is read every 64 spins (a read costs tens of spins).
+    for spin in 0u32.. {
+        if over.load(Ordering::Acquire) || (spin % 64 == 0 && start.elapsed() > longest) {
+            return;
+        }
+        core::hint::spin_loop();
+    }
+}
+
+impl Drop for KeepAwake {
+    fn drop(&mut self) {
+        if let Some(over) = &self.over {
+            over.store(true, Ordering::Release);
         }
     }
 }
@@ -773,6 +845,30 @@ mod tests {
     use super::*;
     use crate::bench::w2_formation;
     use crate::scenario::load_text;
+
+    /// A period's serial part keeps every other thread of the pool spinning: all but the one
+    /// that runs it (all of them from outside the pool), none on one thread. The spinners end
+    /// when the guard goes, and after their bound when it never does: every thread of the pool
+    /// then runs a job of `broadcast` (which would wait for ever on a spinner that never ends).
+    #[test]
+    fn the_pool_is_kept_awake_through_the_serial_part_only() {
+        assert_eq!(
+            [(1, true), (1, false), (2, true), (2, false), (4, true)].map(|(n, inside)| spinners(n, inside)),
+            [0, 0, 1, 2, 3]
+        );
+        let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        assert!(pool(1).install(KeepAwake::new).over.is_none());
+        let two = pool(2);
+        let awake = two.install(KeepAwake::new);
+        let over = Arc::clone(awake.over.as_ref().unwrap());
+        drop(awake);
+        assert!(over.load(Ordering::Acquire));
+        assert_eq!(two.broadcast(|c| c.index()), vec![0, 1]);
+        core::mem::forget(two.install(KeepAwake::new));
+        assert_eq!(two.broadcast(|c| c.index()), vec![0, 1]);
+        spin_until(&AtomicBool::new(false), Duration::from_micros(50));
+        spin_until(&AtomicBool::new(true), Duration::MAX);
+    }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(256))]
