@@ -152,7 +152,7 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
         }
         scalings.extend(plan_scalings);
     }
-    progress.finish();
+    drop(progress);
     let peak = bench::peak_resident_bytes();
     let peak_text = peak.map_or_else(|| "unknown".to_string(), |b| format!("{:.1} MB", b as f64 / 1e6));
     writeln!(out, "peak resident memory of the whole bench process (VmHWM): {peak_text}")?;
@@ -328,7 +328,14 @@ fn print_scaling(out: &mut impl Write, s: &Scaling) -> std::io::Result<()> {
     } else {
         "one run of each, back to back".to_string()
     };
-    writeln!(out, "{}  scaling {} → {} threads: {:.2}×  ({how})", s.workload.name(), s.from, s.to, r.median)
+    writeln!(
+        out,
+        "{}  scaling {} → {}: {:.2}×  ({how})",
+        s.workload.name(),
+        s.from,
+        threads_text(s.to),
+        r.median
+    )
 }
 
 fn scaling_json(s: &Scaling) -> Value {
@@ -378,8 +385,11 @@ impl Progress {
             None => f(),
         }
     }
+}
 
-    fn finish(&self) {
+/// The bar goes when the bench ends, by error too, so that nothing is printed after it on its line.
+impl Drop for Progress {
+    fn drop(&mut self) {
         if let Some(bar) = &self.0 {
             bar.finish_and_clear();
         }
