@@ -6,7 +6,8 @@
 //!   servo, two followers, ground truth, moves), mid-run.
 //! - `w3_chain_one_step`: one period of a W3 chain (scripted leader and 9 followers, no rays).
 //! - `w2_crowd_one_step/1_thread`, `…/2_threads`: one period of W2's crowd (100 formations of
-//!   10 robots, 8 rays each seeing the wall and every robot, one 1 200-segment wall).
+//!   10 robots, 8 rays each seeing the wall and every robot, one 1 200-segment wall), stepped
+//!   inside the pool as a run steps it.
 //! - `body_index/*`: which bodies each of W2's 1 000 robots can reach with its ring (range 12),
 //!   from W2's crowd after 1 s: a scan of every body (`brute_force`) against a [`BodyGrid`]
 //!   rebuilt and queried with cells of half, one and two ring reaches (the crowd uses one).
@@ -22,7 +23,7 @@
 //!   robots stand still here: every query after the first is a reuse).
 
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use swath_core::fit::fit_quadratic_trimmed;
@@ -118,12 +119,20 @@ fn benches(c: &mut Criterion) {
         let name = format!("w2_crowd_one_step/{threads}_thread{}", if threads == 1 { "" } else { "s" });
         let make = || started_crowd(w2_crowd(100, 1_000_000).expect("W2 crowd builds"), 100);
         let mut crowd = make();
+        // Timed inside the pool, as a run steps its crowd: an `install` a period would also
+        // time handing each period to the pool and back.
         c.bench_function(&name, |b| {
-            b.iter(|| {
-                if crowd.is_done() {
-                    crowd = make();
-                }
-                pool.install(|| crowd.step(&mut ())).expect("benchmark step");
+            b.iter_custom(|periods| {
+                pool.install(|| {
+                    let start = Instant::now();
+                    for _ in 0..periods {
+                        if crowd.is_done() {
+                            crowd = make();
+                        }
+                        crowd.step(&mut ()).expect("benchmark step");
+                    }
+                    start.elapsed()
+                })
             })
         });
     }
