@@ -375,6 +375,9 @@ impl Crowd {
     ///
     /// Formations are sensed, controlled and moved in parallel on the current rayon pool (run
     /// it inside `ThreadPool::install` to choose the threads); with one thread, in order.
+    /// Step a whole run inside one `install`, as `swath bench` does: called from outside the
+    /// pool, each period is handed to the pool and back: W2 on 2 threads took 334–344 µs a
+    /// period so, against 242–243 µs inside (BENCHMARKS.md, "Thirteenth pass").
     pub fn step(&mut self, observer: &mut dyn Observer) -> Result<(), SimError> {
         let t = self.time();
         // A formation without this epoch's lists asks the grid: then it must be of the snapshot.
@@ -442,7 +445,7 @@ impl Crowd {
         Ok(())
     }
 
-    /// Runs to the end and returns the metrics.
+    /// Runs to the end and returns the metrics (call it inside the pool: [`Crowd::step`]).
     pub fn run(mut self, observer: &mut dyn Observer) -> Result<CrowdMetrics, SimError> {
         while !self.is_done() {
             self.step(observer)?;
