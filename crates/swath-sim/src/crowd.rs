@@ -445,7 +445,8 @@ impl Crowd {
         Ok(())
     }
 
-    /// Runs to the end and returns the metrics (call it inside the pool: [`Crowd::step`]).
+    /// Runs to the end and returns the metrics (on several threads, fastest inside the pool:
+    /// [`Crowd::step`]).
     pub fn run(mut self, observer: &mut dyn Observer) -> Result<CrowdMetrics, SimError> {
         while !self.is_done() {
             self.step(observer)?;
@@ -676,7 +677,7 @@ fn for_each_member(members: &mut [Member], task: impl Fn(&mut Member) + Sync) {
 }
 
 /// Keeps the current rayon pool's other threads awake while it lives: each spins on a job of
-/// its own until it is dropped, for at most [`KeepAwake::LONGEST`].
+/// its own until it is dropped, for at most [`KeepAwake::LONGEST`] from its creation.
 ///
 /// Between two parallel phases a crowd's period has a serial part (events, the snapshot,
 /// contacts: about 9 µs for W2's 1 000 robots). A rayon thread that finds no work soon
@@ -696,31 +697,33 @@ impl KeepAwake {
     const LONGEST: Duration = Duration::from_micros(200);
 
     fn new() -> KeepAwake {
-        let others = spinners(rayon::current_num_threads(), rayon::current_thread_index().is_some());
-        if others == 0 {
+        KeepAwake::for_at_most(Self::LONGEST)
+    }
+
+    /// Spinners on all but one of the pool's threads, until the guard goes or `longest` from
+    /// now. All but one: from inside the pool, the one that runs the serial part; from outside
+    /// (where the caller runs it), one left asleep, so that the caller has a core of its own.
+    fn for_at_most(longest: Duration) -> KeepAwake {
+        let spinners = rayon::current_num_threads() - 1;
+        if spinners == 0 {
             return KeepAwake { over: None };
         }
         let over = Arc::new(AtomicBool::new(false));
-        for _ in 0..others {
+        // One deadline for all: a spinner that starts late stops with the others.
+        let deadline = Instant::now().checked_add(longest);
+        for _ in 0..spinners {
             let over = Arc::clone(&over);
-            rayon::spawn(move || spin_until(&over, Self::LONGEST));
+            rayon::spawn(move || spin_until(&over, deadline));
         }
         KeepAwake { over: Some(over) }
     }
 }
 
-/// Threads of a pool of `threads` to keep awake: none when it has one (a crowd's periods then
-/// run in order), else all but the one running the serial part when it is `inside` the pool.
-fn spinners(threads: usize, inside: bool) -> usize {
-    if threads == 1 { 0 } else { threads - usize::from(inside) }
-}
-
-/// Spins until `over` is set or `longest` has passed.
-fn spin_until(over: &AtomicBool, longest: Duration) {
-    let start = Instant::now();
+/// Spins until `over` is set or the `deadline` has passed (`None`: no deadline).
+fn spin_until(over: &AtomicBool, deadline: Option<Instant>) {
     // The clock is read every 64 spins (a read costs tens of spins).
     for spin in 0u32.. {
-        if over.load(Ordering::Acquire) || (spin % 64 == 0 && start.elapsed() > longest) {
+        if over.load(Ordering::Acquire) || (spin % 64 == 0 && deadline.is_some_and(|d| Instant::now() > d)) {
             return;
         }
         core::hint::spin_loop();
@@ -849,28 +852,33 @@ mod tests {
     use crate::bench::w2_formation;
     use crate::scenario::load_text;
 
-    /// A period's serial part keeps every other thread of the pool spinning: all but the one
-    /// that runs it (all of them from outside the pool), none on one thread. The spinners end
-    /// when the guard goes, and after their bound when it never does: every thread of the pool
-    /// then runs a job of `broadcast` (which would wait for ever on a spinner that never ends).
+    /// A period's serial part keeps all but one thread of the pool spinning, none on one
+    /// thread. The spinners end when the guard goes (with no deadline to end them), and by their
+    /// deadline when it never does: every thread of the pool then runs a job of `broadcast`,
+    /// which would wait for ever on a spinner that did not end (hence the 60 s watch, a
+    /// deadlock's bound, not a speed).
     #[test]
-    fn the_pool_is_kept_awake_through_the_serial_part_only() {
-        assert_eq!(
-            [(1, true), (1, false), (2, true), (2, false), (4, true)].map(|(n, inside)| spinners(n, inside)),
-            [0, 0, 1, 2, 3]
-        );
+    fn the_pool_is_kept_awake_until_the_guard_goes() {
         let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
         assert!(pool(1).install(KeepAwake::new).over.is_none());
-        let two = pool(2);
-        let awake = two.install(KeepAwake::new);
+        let pool = Arc::new(pool(3));
+        let all_run_a_job = |pool: &Arc<rayon::ThreadPool>| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            let pool = Arc::clone(pool);
+            std::thread::spawn(move || tx.send(pool.broadcast(|c| c.index())));
+            rx.recv_timeout(Duration::from_secs(60)).expect("every thread of the pool free")
+        };
+        let awake = pool.install(|| KeepAwake::for_at_most(Duration::MAX));
         let over = Arc::clone(awake.over.as_ref().unwrap());
         drop(awake);
-        assert!(over.load(Ordering::Acquire));
-        assert_eq!(two.broadcast(|c| c.index()), vec![0, 1]);
-        core::mem::forget(two.install(KeepAwake::new));
-        assert_eq!(two.broadcast(|c| c.index()), vec![0, 1]);
-        spin_until(&AtomicBool::new(false), Duration::from_micros(50));
-        spin_until(&AtomicBool::new(true), Duration::MAX);
+        assert_eq!(all_run_a_job(&pool), vec![0, 1, 2]);
+        // A thread runs its own queued jobs before a broadcast's, and a spinner's `over` goes
+        // when it ends: both spinners have run and ended.
+        assert_eq!(Arc::strong_count(&over), 1, "every spinner has ended");
+        core::mem::forget(pool.install(|| KeepAwake::for_at_most(Duration::from_millis(1))));
+        assert_eq!(all_run_a_job(&pool), vec![0, 1, 2]);
+        spin_until(&AtomicBool::new(false), Instant::now().checked_add(Duration::from_micros(50)));
+        spin_until(&AtomicBool::new(true), None);
     }
 
     proptest! {

@@ -16,8 +16,8 @@ pub struct BenchArgs {
     workload: String,
     /// Threads of the parallel workloads (W2–W4), or a list such as 1,2: each round of runs
     /// then takes the counts in turn, and the scaling from the first count to each other (the
-    /// median over the rounds of a run's speed over the first count's run just before) is
-    /// printed and written. W1 always runs on one.
+    /// median over the rounds of a run's speed over the first count's run of the same round)
+    /// is printed and written. W1 always runs on one.
     #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u32).range(1..=1024))]
     threads: Vec<u32>,
     /// Control steps of each simulation (default: the size of each workload).
@@ -82,6 +82,9 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
     if args.record.is_some() && args.repeat.is_some_and(|r| r > 1) {
         bad_flag!("--record runs W2 once (its memory figure): leave out --repeat");
     }
+    if args.record.is_some() && args.threads.windows(2).any(|pair| pair[0] != pair[1]) {
+        bad_flag!("--record runs W2 once (its memory figure): give one thread count, such as --threads 2");
+    }
     if let Some(count) = args.count.filter(|&c| c as usize > bench::W2_MAX_FORMATIONS)
         && workloads.contains(&Workload::W2)
     {
@@ -119,19 +122,7 @@ pub fn run(args: BenchArgs, out: &mut impl Write) -> anyhow::Result<()> {
                 progress.ran();
             }
         }
-        let base = rates(&runs[0]);
-        let plan_scalings: Vec<Scaling> = plan
-            .threads
-            .iter()
-            .zip(&runs)
-            .skip(1)
-            .map(|(&to, on_to)| Scaling {
-                workload: w,
-                from: plan.threads[0],
-                to,
-                ratios: Spread::of(base.iter().zip(rates(on_to)).map(|(b, r)| r / b).collect()),
-            })
-            .collect();
+        let plan_scalings = scalings_of(w, &plan.threads, &runs);
         for on_n in runs {
             let repeated = Repeated::of(on_n);
             progress.suspend(|| -> std::io::Result<()> {
@@ -240,7 +231,11 @@ impl Plan {
 /// Refuses `figure` when an earlier run of its workload gave another digest: on as many
 /// threads, the results are not deterministic; on another count, they depend on it.
 fn check_digest<'a>(figure: &Figure, earlier: impl IntoIterator<Item = &'a Figure>) -> anyhow::Result<()> {
-    let Some(other) = earlier.into_iter().find(|f| f.digest != figure.digest) else { return Ok(()) };
+    let differing: Vec<&Figure> = earlier.into_iter().filter(|f| f.digest != figure.digest).collect();
+    // A run on as many threads that differs says more than one on another count.
+    let Some(other) = differing.iter().find(|f| f.threads == figure.threads).or(differing.first()) else {
+        return Ok(());
+    };
     let name = figure.workload.name();
     if other.threads == figure.threads {
         bail!(
@@ -314,6 +309,23 @@ struct Scaling {
     ratios: Spread,
 }
 
+/// The scaling from `threads[0]` to each later count, from `runs[i]`, the runs on
+/// `threads[i]` in the order of their rounds: a round's runs are paired.
+fn scalings_of(workload: Workload, threads: &[usize], runs: &[Vec<Figure>]) -> Vec<Scaling> {
+    let Some(base) = runs.first().map(|r| rates(r)) else { return Vec::new() };
+    threads
+        .iter()
+        .zip(runs)
+        .skip(1)
+        .map(|(&to, on_to)| Scaling {
+            workload,
+            from: threads[0],
+            to,
+            ratios: Spread::of(base.iter().zip(rates(on_to)).map(|(b, r)| r / b).collect()),
+        })
+        .collect()
+}
+
 fn print_scaling(out: &mut impl Write, s: &Scaling) -> std::io::Result<()> {
     let r = &s.ratios;
     let how = if r.count > 1 {
@@ -350,13 +362,13 @@ fn scaling_json(s: &Scaling) -> Value {
     })
 }
 
-/// A progress bar of the runs on stderr at a terminal; nothing otherwise. It is drawn only
-/// when a run ends (no ticking thread to share the cores with the runs).
+/// A progress bar of the runs on stderr at a terminal (not in tests); nothing otherwise. It
+/// is drawn only as a run starts and ends (no ticking thread to share the cores with the runs).
 struct Progress(Option<ProgressBar>);
 
 impl Progress {
     fn new(runs: u64) -> Progress {
-        Progress(std::io::stderr().is_terminal().then(|| {
+        Progress((std::io::stderr().is_terminal() && !cfg!(test)).then(|| {
             let bar = ProgressBar::with_draw_target(Some(runs), ProgressDrawTarget::stderr());
             let style =
                 ProgressStyle::with_template("bench [{elapsed_precise}] {wide_bar} {pos}/{len} runs  {msg}")
@@ -502,6 +514,11 @@ mod tests {
         let args = BenchArgs { repeat: Some(2), record: Some(dir.join("rec")), ..small("W2", out.clone()) };
         let e = run(args, &mut Vec::new()).unwrap_err();
         assert!(format!("{e:#}").contains("--record runs W2 once"), "{e:#}");
+        let args =
+            BenchArgs { threads: vec![1, 2], record: Some(dir.join("rec")), ..small("W2", out.clone()) };
+        let e = run(args, &mut Vec::new()).unwrap_err();
+        assert!(format!("{e:#}").contains("give one thread count"), "{e:#}");
+        assert!(!dir.join("rec").exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -540,7 +557,8 @@ mod tests {
             );
             if repeat == 1 {
                 assert!(text.contains("(one run of each, back to back)"), "{text}");
-                assert_eq!(mid, rate(&figures[1]) / rate(&figures[0]));
+                let ratio = rate(&figures[1]) / rate(&figures[0]);
+                assert!((mid - ratio).abs() <= 1e-12 * ratio, "{mid} against {ratio}");
                 assert_eq!((lo, hi), (mid, mid));
             } else {
                 assert!(
@@ -550,6 +568,24 @@ mod tests {
                 assert!(lo <= mid && mid <= hi, "{lo} {mid} {hi}");
             }
         }
+    }
+
+    /// A scaling pairs each round's runs: paired, the ratios 8, 0.5 and 2 (median 2, range
+    /// 0.5–8); the runs sorted before pairing would give 2 every round.
+    #[test]
+    fn a_scaling_pairs_the_runs_of_each_round() {
+        let f = bench::run(Workload::W3, bench::Size { steps: 3, count: 2 }, 1).unwrap();
+        let at =
+            |threads, rate: f64| Figure { threads, wall_seconds: f.robot_steps as f64 / rate, ..f.clone() };
+        let runs = vec![vec![at(1, 1.0), at(1, 4.0), at(1, 2.0)], vec![at(2, 8.0), at(2, 2.0), at(2, 4.0)]];
+        let s = scalings_of(Workload::W3, &[1, 2], &runs);
+        assert_eq!(s.len(), 1);
+        assert_eq!((s[0].from, s[0].to, s[0].ratios.count), (1, 2, 3));
+        let r = s[0].ratios;
+        for (got, want) in [(r.median, 2.0), (r.min, 0.5), (r.max, 8.0)] {
+            assert!((got - want).abs() < 1e-12, "{r:?}");
+        }
+        assert!(scalings_of(Workload::W3, &[1], &runs[..1]).is_empty());
     }
 
     #[test]
@@ -569,13 +605,17 @@ mod tests {
         let other = Figure { digest: f.digest ^ 1, ..f.clone() };
         let e = check_digest(&other, [&f]).unwrap_err().to_string();
         assert!(e.contains("W3 on 1 thread: runs gave digests") && e.contains("not deterministic"), "{e}");
-        let e = check_digest(&Figure { threads: 2, ..other }, [&f]).unwrap_err().to_string();
+        let e = check_digest(&Figure { threads: 2, ..other.clone() }, [&f]).unwrap_err().to_string();
         assert!(
             e.contains("1 thread gave digest")
                 && e.contains("2 threads gave")
                 && e.contains("depend on the thread count"),
             "{e}"
         );
+        // Runs on as many threads that differ are named first: the results are not deterministic.
+        let third = Figure { threads: 2, digest: f.digest ^ 2, ..f.clone() };
+        let e = check_digest(&third, [&f, &Figure { threads: 2, ..other }]).unwrap_err().to_string();
+        assert!(e.contains("W3 on 2 threads: runs gave digests") && e.contains("not deterministic"), "{e}");
     }
 
     #[test]
