@@ -676,8 +676,8 @@ fn for_each_member(members: &mut [Member], task: impl Fn(&mut Member) + Sync) {
     }
 }
 
-/// Keeps the current rayon pool's other threads awake while it lives: each spins on a job of
-/// its own until it is dropped, for at most [`KeepAwake::LONGEST`] from its creation.
+/// Keeps all but one of the current rayon pool's threads awake while it lives: each spins on
+/// a job of its own until it is dropped, for at most [`KeepAwake::LONGEST`] from its creation.
 ///
 /// Between two parallel phases a crowd's period has a serial part (events, the snapshot,
 /// contacts: about 9 µs for W2's 1 000 robots). A rayon thread that finds no work soon
